@@ -1,0 +1,326 @@
+//! The per-pixel SSRO math: the one definition that the CPU backend calls and
+//! `shaders/common.wgsl` mirrors function for function, name for name.
+//!
+//! All positions and normals are in view space (camera at the origin, looking down -Z).
+
+use glam::{Vec2, Vec3};
+
+use crate::camera::Projection;
+use crate::params::SsroConstants;
+
+/// Linear depth stored for pixels without a surface. WGSL does not promise
+/// infinities, and `0.0` is never a valid linear depth, so every backend can
+/// store and test it exactly.
+pub const NO_SURFACE: f32 = 0.0;
+
+/// Below this length of the dimensionless screen direction (see
+/// [`march_direction`]) the reflection heads straight back to the eye and nothing
+/// on screen can block it.
+pub const MIN_MARCH_DIR: f32 = 1e-5;
+
+/// Result of the visibility test for one pixel. The discriminants are the 8-bit
+/// grey levels of `visibility.png`.
+#[repr(u8)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Visibility {
+    /// The reflection ray is blocked: shade with DARK.
+    Occluded = 0,
+    /// No surface at this pixel.
+    NoSurface = 128,
+    /// The reflection ray reaches the environment.
+    Visible = 255,
+}
+
+impl Visibility {
+    /// Decodes an 8-bit grey level written by [`Visibility::code`].
+    pub fn from_code(c: u8) -> Option<Self> {
+        match c {
+            0 => Some(Visibility::Occluded),
+            128 => Some(Visibility::NoSurface),
+            255 => Some(Visibility::Visible),
+            _ => None,
+        }
+    }
+
+    /// The 8-bit grey level: 255 visible, 0 occluded, 128 no surface.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+}
+
+/// Normalized device coordinates `(u, v)` of pixel `(x, y)`'s centre:
+/// `u = 2(x+0.5)/W - 1`, `v = 1 - 2(y+0.5)/H`.
+#[inline]
+pub fn pixel_center_ndc(x: u32, y: u32, proj: &Projection) -> Vec2 {
+    let u = 2.0 * (x as f32 + 0.5) / proj.width as f32 - 1.0;
+    let v = 1.0 - 2.0 * (y as f32 + 0.5) / proj.height as f32;
+    Vec2::new(u, v)
+}
+
+/// View-space position of the surface seen at pixel `(x, y)`'s centre at linear depth `z`:
+/// `P = z * (u*tx, v*ty, -1)`.
+#[inline]
+pub fn reconstruct(x: u32, y: u32, z: f32, proj: &Projection) -> Vec3 {
+    let uv = pixel_center_ndc(x, y, proj);
+    Vec3::new(uv.x * proj.tx * z, uv.y * proj.ty * z, -z)
+}
+
+/// Continuous pixel coordinates (y down, centres at `+0.5`) of a view-space point in
+/// front of the camera. The inverse of [`reconstruct`].
+#[inline]
+pub fn project(p: Vec3, proj: &Projection) -> Vec2 {
+    let z = -p.z;
+    let u = p.x / (z * proj.tx);
+    let v = p.y / (z * proj.ty);
+    Vec2::new(
+        (u + 1.0) * 0.5 * proj.width as f32,
+        (1.0 - v) * 0.5 * proj.height as f32,
+    )
+}
+
+/// The 2x3 Jacobian of [`project`] at `p`, as its two rows, in pixels per view-space unit:
+/// `(f/z) * [[1, 0, px/z], [0, -1, -py/z]]` with `f` the focal length in pixels.
+///
+/// Its null space is the line through the eye, so `J v = 0` and `J n`, `J (n - v)` and
+/// `J r` all point the same way.
+#[inline]
+pub fn projection_jacobian(p: Vec3, proj: &Projection) -> [Vec3; 2] {
+    let z = -p.z;
+    let s = proj.focal_px() / z;
+    [
+        Vec3::new(s, 0.0, s * p.x / z),
+        Vec3::new(0.0, -s, -s * p.y / z),
+    ]
+}
+
+/// Mirror reflection of the view ray at `p` about the unit normal `n`:
+/// `r = 2 (n.v) n - v` with `v = normalize(-p)` pointing to the eye.
+#[inline]
+pub fn reflection_dir(p: Vec3, n: Vec3) -> Vec3 {
+    let v = (-p).normalize();
+    2.0 * n.dot(v) * n - v
+}
+
+/// Unit screen direction `d` of the march from pixel position `p` with normal `n`: the
+/// direction of `J n` (see [`projection_jacobian`]), which for `n.v > 0` is the screen
+/// direction of the reflection ray. `None` when it is shorter than [`MIN_MARCH_DIR`]
+/// (the reflection heads back to the eye).
+///
+/// `J n` is computed without its common factor `f/z`, so the length compared with the
+/// threshold is dimensionless: `|(nx + nz px/z, -(ny + nz py/z))|`.
+#[inline]
+pub fn march_direction(p: Vec3, n: Vec3) -> Option<Vec2> {
+    let z = -p.z;
+    let d = Vec2::new(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z));
+    let len = d.length();
+    if len < MIN_MARCH_DIR {
+        None
+    } else {
+        Some(d / len)
+    }
+}
+
+/// What the bias and the viewing angle leave of the blocked test at one pixel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Threshold {
+    /// `n.v <= 0` (an interpolated normal facing away from the eye, or NaN): the
+    /// reflection ray starts into the surface, so the pixel is occluded. The
+    /// ray-traced reference agrees: such a ray runs into the surface it leaves.
+    Occluded,
+    /// `alpha <= bias`: no sample can have an angle below `alpha - bias`.
+    Visible,
+    /// March, and block where `dot(n, w) > cos_t * |w|`, `cos_t = cos(alpha - bias)`.
+    Test(f32),
+}
+
+/// The cosine threshold of the blocked test for `cos_a = n.v`:
+/// `cos(alpha - bias) = cos_a cos_b + sin_a sin_b`, no `acos` needed.
+#[inline]
+pub fn blocking_threshold(cos_a: f32, c: &SsroConstants) -> Threshold {
+    // Written so that NaN falls into the first branch.
+    if !(cos_a > 0.0) {
+        return Threshold::Occluded;
+    }
+    if cos_a >= c.cos_bias {
+        return Threshold::Visible;
+    }
+    let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+    Threshold::Test(cos_a * c.cos_bias + sin_a * c.sin_bias)
+}
+
+/// The blocked test of one sample (DESIGN.md section 3.4): `w = P_i - P` blocks iff it
+/// lies within the radius and its angle to `n` is below the threshold angle,
+/// i.e. `dot(n, w) > cos_t * |w|`.
+#[inline]
+pub fn is_blocked(n: Vec3, w: Vec3, cos_t: f32, radius: f32) -> bool {
+    let len = w.length();
+    len <= radius && n.dot(w) > cos_t * len
+}
+
+/// Signed margin of the blocked test, `dot(n, w) - cos_t |w|`, divided by `|w|`: the
+/// cosine distance from the threshold. Used to tell genuine disagreements between
+/// backends from float rounding at the threshold.
+#[inline]
+pub fn blocked_margin(n: Vec3, w: Vec3, cos_t: f32) -> f32 {
+    let len = w.length();
+    if len > 0.0 {
+        n.dot(w) / len - cos_t
+    } else {
+        -cos_t
+    }
+}
+
+/// The PCG hash (Jarzynski & Olano 2020), the integer hash every backend uses.
+#[inline]
+pub fn pcg_hash(input: u32) -> u32 {
+    let state = input.wrapping_mul(747796405).wrapping_add(2891336453);
+    let word = ((state >> ((state >> 28).wrapping_add(4))) ^ state).wrapping_mul(277803737);
+    (word >> 22) ^ word
+}
+
+/// Start offset `j` in (0, 1] of pixel `(x, y)`'s march: 1 for the plain method, a
+/// 24-bit hash of pixel and seed with jitter on. The values are exact in f32.
+#[inline]
+pub fn start_offset(x: u32, y: u32, c: &SsroConstants) -> f32 {
+    if c.jitter == 0 {
+        return 1.0;
+    }
+    let h = pcg_hash(x.wrapping_add(pcg_hash(y.wrapping_add(pcg_hash(c.seed)))));
+    ((h >> 8) + 1) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Screen-space reflection-occlusion visibility of pixel `(x, y)` (DESIGN.md section 3).
+///
+/// `depth` is the whole linear-depth image (row-major, `width * height`, [`NO_SURFACE`]
+/// where empty) and `normal` this pixel's view-space normal. Samples
+/// `q_i = s + (i - 1 + j) step d`, `i = 1..=max_samples`, read the texel `floor(q_i)`;
+/// the march stops at the image border and at the first blocking sample (equation (1) of
+/// the paper: visible iff no sample blocks).
+pub fn visibility(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Visibility {
+    let (w, h) = (c.width, c.height);
+    let z = depth[(y * w + x) as usize];
+    if !(z > NO_SURFACE) {
+        return Visibility::NoSurface;
+    }
+    let proj = c.projection();
+    let p = reconstruct(x, y, z, &proj);
+    let n = normal.normalize();
+    let cos_a = n.dot((-p).normalize());
+    let cos_t = match blocking_threshold(cos_a, c) {
+        Threshold::Occluded => return Visibility::Occluded,
+        Threshold::Visible => return Visibility::Visible,
+        Threshold::Test(t) => t,
+    };
+    let Some(d) = march_direction(p, n) else {
+        return Visibility::Visible;
+    };
+    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let j = start_offset(x, y, c);
+    for i in 0..c.max_samples {
+        let q = s + (i as f32 + j) * c.step_px * d;
+        let t = q.floor();
+        if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
+            break;
+        }
+        let (tx, ty) = (t.x as u32, t.y as u32);
+        if tx == x && ty == y {
+            continue;
+        }
+        let zi = depth[(ty * w + tx) as usize];
+        if !(zi > NO_SURFACE) {
+            continue;
+        }
+        let pi = reconstruct(tx, ty, zi, &proj);
+        if is_blocked(n, pi - p, cos_t, c.radius) {
+            return Visibility::Occluded;
+        }
+    }
+    Visibility::Visible
+}
+
+/// A whole image of [`Visibility`] codes, row-major, one byte per pixel: exactly the
+/// grey levels of `visibility.png`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VisibilityMap {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// One [`Visibility::code`] per pixel.
+    pub data: Vec<u8>,
+}
+
+/// Pixel counts of a [`VisibilityMap`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct VisibilityCounts {
+    /// Pixels with a surface.
+    pub surface: u64,
+    /// Surface pixels whose reflection is visible.
+    pub visible: u64,
+    /// Surface pixels whose reflection is occluded.
+    pub occluded: u64,
+}
+
+/// How two visibility maps of the same G-buffer compare on the pixels where both have
+/// a surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Agreement {
+    /// Pixels where both maps have a surface.
+    pub surface: u64,
+    /// Of those, pixels with the same verdict.
+    pub agree: u64,
+    /// Occluded in `self`, visible in the other (for SSRO vs reference: false occlusion).
+    pub false_occluded: u64,
+    /// Visible in `self`, occluded in the other (false visibility).
+    pub false_visible: u64,
+}
+
+impl Agreement {
+    /// `agree / surface` (1 when there is no surface).
+    pub fn fraction(&self) -> f64 {
+        if self.surface == 0 {
+            1.0
+        } else {
+            self.agree as f64 / self.surface as f64
+        }
+    }
+}
+
+impl VisibilityMap {
+    /// Counts surface, visible and occluded pixels.
+    pub fn counts(&self) -> VisibilityCounts {
+        let mut c = VisibilityCounts::default();
+        for &v in &self.data {
+            match Visibility::from_code(v) {
+                Some(Visibility::Visible) => c.visible += 1,
+                Some(Visibility::Occluded) => c.occluded += 1,
+                _ => continue,
+            }
+            c.surface += 1;
+        }
+        c
+    }
+
+    /// Compares with another map of the same size, pixel by pixel.
+    pub fn agreement(&self, other: &VisibilityMap) -> crate::Result<Agreement> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return Err(crate::Error::SizeMismatch(format!(
+                "visibility maps {}x{} and {}x{}",
+                self.width, self.height, other.width, other.height
+            )));
+        }
+        let mut a = Agreement::default();
+        for (&x, &y) in self.data.iter().zip(&other.data) {
+            let (x, y) = (Visibility::from_code(x), Visibility::from_code(y));
+            use Visibility::{Occluded, Visible};
+            match (x, y) {
+                (Some(Visible), Some(Visible)) | (Some(Occluded), Some(Occluded)) => a.agree += 1,
+                (Some(Occluded), Some(Visible)) => a.false_occluded += 1,
+                (Some(Visible), Some(Occluded)) => a.false_visible += 1,
+                _ => continue,
+            }
+            a.surface += 1;
+        }
+        Ok(a)
+    }
+}

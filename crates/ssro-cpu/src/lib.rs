@@ -1,0 +1,23 @@
+//! # ssro-cpu
+//!
+//! The CPU backend of ssro, parallel with rayon:
+//!
+//! - [`SceneBvh`]: the scene's triangles in an obvhs CWBVH, built once and shared by
+//!   the G-buffer pass and the ray-traced reference.
+//! - [`render_gbuffer`]: linear depth, view-space normal and material per pixel, by
+//!   casting one primary ray through the pixel centre (exact pixel-centre sampling,
+//!   no back-face culling, back faces of double-sided materials get reversed normals).
+//! - [`ssro_pass`]: screen-space reflection occlusion over any G-buffer, calling
+//!   [`ssro_core::ssro::visibility`] per pixel. Usable alone with your own depth and normals.
+//! - [`composite`]: the shading of DESIGN.md section 4 into linear RGB.
+//! - [`reference_visibility`]: the ground truth, every surface pixel's reflection ray
+//!   traced through the BVH with `tmax` = the occlusion radius, any hit.
+//!
+//! Work is split by rows so that both cores stay busy; buffers are flat and nothing is
+//! allocated per pixel.
+
+mod bvh;
+mod passes;
+
+pub use bvh::SceneBvh;
+pub use passes::{composite, reference_visibility, render_gbuffer, ssro_pass, Progress};

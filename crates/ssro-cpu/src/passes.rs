@@ -1,0 +1,176 @@
+//! The CPU passes: G-buffer, SSRO, composite and the ray-traced reference.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use ssro_core::envmap::{EnvMap, Sh9};
+use ssro_core::gbuffer::NO_MATERIAL;
+use ssro_core::shading::shade_surface;
+use ssro_core::ssro::{self, reconstruct, VisibilityMap};
+use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
+
+use crate::SceneBvh;
+
+/// Called from worker threads with a number of rows just finished (for a progress bar).
+pub type Progress<'a> = Option<&'a (dyn Fn(u64) + Sync)>;
+
+fn report(progress: Progress, rows: u64) {
+    if let Some(p) = progress {
+        p(rows);
+    }
+}
+
+/// Renders the G-buffer of `camera`'s view by casting a primary ray through every pixel
+/// centre. Depth is linear (distance along -Z), clipped to `[near, far]`; normals are in
+/// view space.
+pub fn render_gbuffer(bvh: &SceneBvh, camera: &Camera, progress: Progress) -> Result<GBuffer> {
+    camera.validate()?;
+    let mut g = GBuffer::empty(camera.width, camera.height)?;
+    let proj = camera.projection();
+    let view = camera.view();
+    let to_world = camera.view_to_world_rotation();
+    let w = camera.width as usize;
+    g.depth
+        .par_chunks_mut(w)
+        .zip(g.normal.par_chunks_mut(w))
+        .zip(g.material.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(y, ((depth, normal), material))| {
+            for x in 0..w {
+                // View-space direction through the pixel centre at depth 1.
+                let dv = reconstruct(x as u32, y as u32, 1.0, &proj);
+                let len = dv.length();
+                let dir = (to_world * dv) / len;
+                // The ray parameter t relates to linear depth by z = t / len.
+                let (tmin, tmax) = (camera.near * len, camera.far * len);
+                if let Some(hit) = bvh.closest_hit(camera.eye, dir, tmin, tmax) {
+                    depth[x] = hit.t / len;
+                    normal[x] = view.transform_vector3(hit.normal).normalize();
+                    material[x] = hit.material;
+                }
+            }
+            report(progress, 1);
+        });
+    Ok(g)
+}
+
+/// The SSRO pass over a G-buffer: one [`Visibility`] per pixel.
+///
+/// Only `depth` and `normal` are read, so a user's own G-buffer works as well as one
+/// from [`render_gbuffer`]. `constants` must describe the same image size.
+pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap> {
+    g.validate()?;
+    if (g.width, g.height) != (constants.width, constants.height) {
+        return Err(Error::SizeMismatch(format!(
+            "G-buffer is {}x{} but the SSRO constants describe {}x{}",
+            g.width, g.height, constants.width, constants.height
+        )));
+    }
+    let w = g.width as usize;
+    let mut data = vec![0u8; g.len()];
+    data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, out) in row.iter_mut().enumerate() {
+            *out = ssro::visibility(x as u32, y as u32, &g.depth, g.normal[y * w + x], constants)
+                .code();
+        }
+    });
+    Ok(VisibilityMap {
+        width: g.width,
+        height: g.height,
+        data,
+    })
+}
+
+/// Shades every pixel (DESIGN.md section 4) into linear RGB:
+/// `(1 - F) * albedo * E(n) + F * (visible ? L_env(r) : dark)`; pixels without a surface
+/// show the environment.
+pub fn composite(
+    g: &GBuffer,
+    visibility: &VisibilityMap,
+    materials: &[Material],
+    camera: &Camera,
+    env: &EnvMap,
+    sh: &Sh9,
+    dark: Vec3,
+) -> Result<Vec<Vec3>> {
+    if (visibility.width, visibility.height) != (g.width, g.height) {
+        return Err(Error::SizeMismatch("visibility and G-buffer sizes differ".into()));
+    }
+    let proj = camera.projection();
+    let to_world = camera.view_to_world_rotation();
+    let w = g.width as usize;
+    let mut out = vec![Vec3::ZERO; g.len()];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, px) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let eye_dir = reconstruct(x as u32, y as u32, 1.0, &proj);
+            if !g.has_surface(i) || g.material[i] == NO_MATERIAL {
+                *px = env.sample((to_world * eye_dir).normalize());
+                continue;
+            }
+            let m = materials.get(g.material[i] as usize).cloned().unwrap_or_default();
+            let p = reconstruct(x as u32, y as u32, g.depth[i], &proj);
+            let n = g.normal[i].normalize();
+            let r = ssro::reflection_dir(p, n);
+            let cos_nv = n.dot((-p).normalize());
+            let visible = visibility.data[i] == Visibility::Visible.code();
+            let reflected = env.sample((to_world * r).normalize());
+            let irradiance = sh.irradiance(to_world * n);
+            *px = shade_surface(m.albedo(), m.f0(), cos_nv, irradiance, reflected, visible, dark);
+        }
+    });
+    Ok(out)
+}
+
+/// Relative offset of a reflection ray's origin along the normal, times linear depth:
+/// big enough to leave the surface it starts on, small against any scene feature.
+pub const REFERENCE_EPSILON: f32 = 1e-4;
+
+/// Ray-traced reflection occlusion, the ground truth SSRO approximates: for every
+/// surface pixel of `g` (which must be `camera`'s view of the scene in `bvh`), the true
+/// mirror reflection ray leaves the surface point, offset along the normal by
+/// [`REFERENCE_EPSILON`] times the depth, and is occluded iff it hits any triangle
+/// within `radius` (infinity allowed).
+pub fn reference_visibility(
+    bvh: &SceneBvh,
+    g: &GBuffer,
+    camera: &Camera,
+    radius: f32,
+    progress: Progress,
+) -> Result<VisibilityMap> {
+    g.validate()?;
+    camera.validate()?;
+    if !(radius > 0.0) {
+        return Err(Error::param("radius", format!("{radius} must be > 0")));
+    }
+    if (g.width, g.height) != (camera.width, camera.height) {
+        return Err(Error::SizeMismatch("G-buffer and camera sizes differ".into()));
+    }
+    let proj = camera.projection();
+    let inv_view = camera.view().inverse();
+    let to_world = camera.view_to_world_rotation();
+    let w = g.width as usize;
+    let mut data = vec![0u8; g.len()];
+    data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, out) in row.iter_mut().enumerate() {
+            let i = y * w + x;
+            let z = g.depth[i];
+            if !(z > ssro::NO_SURFACE) {
+                *out = Visibility::NoSurface.code();
+                continue;
+            }
+            let p = reconstruct(x as u32, y as u32, z, &proj);
+            let n = g.normal[i].normalize();
+            let r = ssro::reflection_dir(p, n);
+            let origin = inv_view.transform_point3(p) + to_world * n * (REFERENCE_EPSILON * z);
+            let blocked = bvh.any_hit(origin, (to_world * r).normalize(), 0.0, radius);
+            *out = if blocked { Visibility::Occluded } else { Visibility::Visible }.code();
+        }
+        report(progress, 1);
+    });
+    Ok(VisibilityMap {
+        width: g.width,
+        height: g.height,
+        data,
+    })
+}
