@@ -56,6 +56,10 @@ pub struct SceneArgs {
     /// Add a large mirror floor under the scene's bounds (for models without one).
     #[arg(long)]
     pub floor: bool,
+    /// Override the metallic factor of every material loaded from the scene file
+    /// (the shared models are dielectric; 1 makes them mirrors, as in the paper).
+    #[arg(long)]
+    pub metallic: Option<f32>,
     /// Exposure applied before tone mapping `color.png`.
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
@@ -103,6 +107,14 @@ impl SceneArgs {
                 None,
             ),
         };
+        if let Some(m) = self.metallic {
+            if !(0.0..=1.0).contains(&m) {
+                bail!("invalid parameter `metallic`: {m} is outside [0, 1]");
+            }
+            for mat in &mut scene.materials {
+                mat.metallic = m;
+            }
+        }
         if self.floor {
             scene.add_floor()?;
         }
@@ -141,7 +153,10 @@ impl SceneArgs {
         };
         params.validate()?;
         if !(self.exposure.is_finite() && self.exposure > 0.0) {
-            bail!("invalid parameter `exposure`: {} must be > 0", self.exposure);
+            bail!(
+                "invalid parameter `exposure`: {} must be > 0",
+                self.exposure
+            );
         }
         Ok(Loaded {
             scene,
@@ -184,10 +199,6 @@ impl OutDir {
         Ok(OutDir {
             dir: dir.to_owned(),
         })
-    }
-
-    pub fn path(&self, name: &str) -> PathBuf {
-        self.dir.join(name)
     }
 
     /// Calls `write` with a temporary path, then renames it to `name`.

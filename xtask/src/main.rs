@@ -9,7 +9,10 @@ use clap::{Parser, Subcommand};
 
 /// Runs ssro's jobs.
 #[derive(Parser)]
-#[command(name = "xtask", about = "Runs ssro: render scenes with SSRO and its ray-traced reference")]
+#[command(
+    name = "xtask",
+    about = "Runs ssro: render scenes with SSRO and its ray-traced reference"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

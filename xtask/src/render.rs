@@ -46,7 +46,13 @@ pub fn depth_png(g: &GBuffer) -> Vec<u8> {
     let span = (hi - lo).max(1e-12);
     g.depth
         .iter()
-        .map(|&z| if z > 0.0 { (255.0 - 235.0 * (z - lo) / span) as u8 } else { 0 })
+        .map(|&z| {
+            if z > 0.0 {
+                (255.0 - 235.0 * (z - lo) / span) as u8
+            } else {
+                0
+            }
+        })
         .collect()
 }
 
@@ -54,7 +60,11 @@ pub fn depth_png(g: &GBuffer) -> Vec<u8> {
 pub fn normal_png(g: &GBuffer) -> Vec<u8> {
     g.normal
         .iter()
-        .flat_map(|n| (*n * 0.5 + Vec3::splat(0.5)).to_array().map(|c| (c * 255.0 + 0.5) as u8))
+        .flat_map(|n| {
+            (*n * 0.5 + Vec3::splat(0.5))
+                .to_array()
+                .map(|c| (c * 255.0 + 0.5) as u8)
+        })
         .collect()
 }
 
@@ -91,7 +101,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let reference = if args.reference {
         let pb = bar(h as u64, "reference");
         let (r, t) = timed(|| {
-            ssro_cpu::reference_visibility(&bvh, &g, &l.camera, l.params.radius, Some(&|n| pb.inc(n)))
+            ssro_cpu::reference_visibility(
+                &bvh,
+                &g,
+                &l.camera,
+                l.params.radius,
+                Some(&|n| pb.inc(n)),
+            )
         });
         pb.finish();
         Some((r?, t))

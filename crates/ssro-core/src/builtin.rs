@@ -104,7 +104,9 @@ impl Builder {
     /// A flat quad `a b c d` (in order around its edge) with normal `n`.
     fn quad(&mut self, [a, b, c, d]: [Vec3; 4], n: Vec3) {
         let i = [a, b, c, d].map(|p| self.vertex(p, n));
-        self.mesh.indices.extend([i[0], i[1], i[2], i[0], i[2], i[3]]);
+        self.mesh
+            .indices
+            .extend([i[0], i[1], i[2], i[0], i[2], i[3]]);
     }
 
     /// A grid of `(cols+1) x (rows+1)` vertices from `f(s, t) -> (position, normal)`,
@@ -134,7 +136,8 @@ impl Builder {
         let m = &mut self.mesh;
         for t in m.indices.chunks_exact_mut(3) {
             let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as usize);
-            let geometric = (m.positions[b] - m.positions[a]).cross(m.positions[c] - m.positions[a]);
+            let geometric =
+                (m.positions[b] - m.positions[a]).cross(m.positions[c] - m.positions[a]);
             if geometric.dot(m.normals[a] + m.normals[b] + m.normals[c]) < 0.0 {
                 t.swap(1, 2);
             }
@@ -150,7 +153,12 @@ impl Builder {
 /// A horizontal square facing +Y, centred at `(centre.x, y, centre.y)` with half-size `half`.
 pub fn quad_y(name: &str, centre: Vec2, half: f32, y: f32, material: u32) -> Mesh {
     let mut b = Builder::default();
-    let (x0, x1, z0, z1) = (centre.x - half, centre.x + half, centre.y - half, centre.y + half);
+    let (x0, x1, z0, z1) = (
+        centre.x - half,
+        centre.x + half,
+        centre.y - half,
+        centre.y + half,
+    );
     b.quad(
         [
             Vec3::new(x0, y, z1),
@@ -292,7 +300,15 @@ fn nave() -> BuiltinScene {
             cylinder(&mut s, Vec3::new(x, 0.0, z), 0.35, col_h, 32);
         }
         // Transverse rib over the nave, springing from the column tops.
-        arch(&mut s, Vec3::new(x, col_h, 0.0), Vec3::Z, row_z - 0.35, row_z, 0.5, 48);
+        arch(
+            &mut s,
+            Vec3::new(x, col_h, 0.0),
+            Vec3::Z,
+            row_z - 0.35,
+            row_z,
+            0.5,
+            48,
+        );
     }
     // Arcades along both rows, column to column.
     for w in xs.windows(2) {
@@ -302,9 +318,21 @@ fn nave() -> BuiltinScene {
         }
     }
     // Low aisle walls and the apse wall.
-    cuboid(&mut s, Vec3::new(-14.0, 0.0, 5.8), Vec3::new(14.0, 2.5, 6.0));
-    cuboid(&mut s, Vec3::new(-14.0, 0.0, -6.0), Vec3::new(14.0, 2.5, -5.8));
-    cuboid(&mut s, Vec3::new(11.5, 0.0, -6.0), Vec3::new(12.0, 7.0, 6.0));
+    cuboid(
+        &mut s,
+        Vec3::new(-14.0, 0.0, 5.8),
+        Vec3::new(14.0, 2.5, 6.0),
+    );
+    cuboid(
+        &mut s,
+        Vec3::new(-14.0, 0.0, -6.0),
+        Vec3::new(14.0, 2.5, -5.8),
+    );
+    cuboid(
+        &mut s,
+        Vec3::new(11.5, 0.0, -6.0),
+        Vec3::new(12.0, 7.0, 6.0),
+    );
     scene.meshes.push(s.finish("stonework", stone_m));
 
     // The thin column in front of the floor: SSRO's infinitely thick depth samples
@@ -337,7 +365,12 @@ fn knot() -> BuiltinScene {
         |t| {
             let a = t * TAU;
             let r = 1.6 + 0.7 * (q * a).cos();
-            centre + Vec3::new(r * (p * a).cos(), 0.7 * (q * a).sin() * 1.6, r * (p * a).sin())
+            centre
+                + Vec3::new(
+                    r * (p * a).cos(),
+                    0.7 * (q * a).sin() * 1.6,
+                    r * (p * a).sin(),
+                )
         },
         0.42,
         384,

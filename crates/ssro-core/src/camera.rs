@@ -162,7 +162,10 @@ impl Projection {
         if !(self.tx.is_finite() && self.ty.is_finite() && self.tx > 0.0 && self.ty > 0.0) {
             return Err(Error::param(
                 "fov",
-                format!("tangents tx={} ty={} must be finite and > 0", self.tx, self.ty),
+                format!(
+                    "tangents tx={} ty={} must be finite and > 0",
+                    self.tx, self.ty
+                ),
             ));
         }
         Ok(())

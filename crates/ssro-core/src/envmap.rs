@@ -36,7 +36,11 @@ pub fn env_uv(dir: Vec3) -> Vec2 {
 pub fn env_dir(uv: Vec2) -> Vec3 {
     let phi = (uv.x - 0.5) * 2.0 * PI;
     let theta = uv.y * PI;
-    Vec3::new(theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos())
+    Vec3::new(
+        theta.sin() * phi.sin(),
+        theta.cos(),
+        -theta.sin() * phi.cos(),
+    )
 }
 
 /// Converts an sRGB-encoded channel in [0, 1] to linear.
@@ -121,7 +125,11 @@ impl EnvMap {
                 if float_source {
                     c
                 } else {
-                    Vec3::new(srgb_to_linear(c.x), srgb_to_linear(c.y), srgb_to_linear(c.z))
+                    Vec3::new(
+                        srgb_to_linear(c.x),
+                        srgb_to_linear(c.y),
+                        srgb_to_linear(c.z),
+                    )
                 }
             })
             .collect();
@@ -157,7 +165,8 @@ impl EnvMap {
         let (w, h) = (self.width as f64, self.height as f64);
         for y in 0..self.height {
             let theta = (y as f64 + 0.5) / h * std::f64::consts::PI;
-            let d_omega = (2.0 * std::f64::consts::PI / w) * (std::f64::consts::PI / h) * theta.sin();
+            let d_omega =
+                (2.0 * std::f64::consts::PI / w) * (std::f64::consts::PI / h) * theta.sin();
             for x in 0..self.width {
                 let uv = Vec2::new((x as f32 + 0.5) / w as f32, (y as f32 + 0.5) / h as f32);
                 let basis = sh9_basis(env_dir(uv));
@@ -169,7 +178,17 @@ impl EnvMap {
         }
         // Convolve with the clamped cosine (Ramamoorthi & Hanrahan 2001) and divide by pi,
         // so that a uniform sky of radiance L gives E = L.
-        let band = [1.0, 2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 0.25, 0.25, 0.25, 0.25, 0.25];
+        let band = [
+            1.0,
+            2.0 / 3.0,
+            2.0 / 3.0,
+            2.0 / 3.0,
+            0.25,
+            0.25,
+            0.25,
+            0.25,
+            0.25,
+        ];
         let mut coeffs = [Vec3::ZERO; 9];
         for i in 0..9 {
             coeffs[i] = (acc[i] * band[i]).as_vec3();
@@ -206,11 +225,11 @@ impl Sh9 {
     /// Diffuse irradiance (over pi) arriving at a surface with unit world normal `n`.
     #[inline]
     pub fn irradiance(&self, n: Vec3) -> Vec3 {
-        let b = sh9_basis(n);
-        let mut e = Vec3::ZERO;
-        for i in 0..9 {
-            e += self.coeffs[i] * b[i];
-        }
+        let e = self
+            .coeffs
+            .iter()
+            .zip(sh9_basis(n))
+            .fold(Vec3::ZERO, |e, (c, b)| e + *c * b);
         e.max(Vec3::ZERO)
     }
 

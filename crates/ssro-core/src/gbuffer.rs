@@ -44,7 +44,12 @@ impl GBuffer {
 
     /// A G-buffer from a user's own depth and normals (material indices all 0 where
     /// there is a surface), validated with [`GBuffer::validate`].
-    pub fn from_depth_normal(width: u32, height: u32, depth: Vec<f32>, normal: Vec<Vec3>) -> Result<Self> {
+    pub fn from_depth_normal(
+        width: u32,
+        height: u32,
+        depth: Vec<f32>,
+        normal: Vec<Vec3>,
+    ) -> Result<Self> {
         let material = depth
             .iter()
             .map(|&z| if z > NO_SURFACE { 0 } else { NO_MATERIAL })
@@ -150,7 +155,9 @@ impl GBuffer {
         let normal_img = read_first_rgba_layer_from_file(
             normal_path,
             |res: Vec2<usize>, _| (res, vec![Vec3::ZERO; res.area()]),
-            |(res, px): &mut (Vec2<usize>, Vec<Vec3>), p: Vec2<usize>, (r, g, b, _a): (f32, f32, f32, f32)| {
+            |(res, px): &mut (Vec2<usize>, Vec<Vec3>),
+             p: Vec2<usize>,
+             (r, g, b, _a): (f32, f32, f32, f32)| {
                 px[p.y() * res.x() + p.x()] = Vec3::new(r, g, b)
             },
         )

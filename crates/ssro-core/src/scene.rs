@@ -76,16 +76,25 @@ impl Mesh {
     /// Checks indices, finiteness and that normals match positions.
     pub fn validate(&self, materials: usize) -> Result<()> {
         let bad = |m: String| Error::EmptyScene(format!("mesh `{}`: {m}", self.name));
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return Err(bad("index count is not a multiple of 3".into()));
         }
         if self.normals.len() != self.positions.len() {
             return Err(bad("normal and position counts differ".into()));
         }
-        if let Some(i) = self.indices.iter().find(|&&i| i as usize >= self.positions.len()) {
+        if let Some(i) = self
+            .indices
+            .iter()
+            .find(|&&i| i as usize >= self.positions.len())
+        {
             return Err(bad(format!("index {i} out of range")));
         }
-        if self.positions.iter().chain(&self.normals).any(|p| !p.is_finite()) {
+        if self
+            .positions
+            .iter()
+            .chain(&self.normals)
+            .any(|p| !p.is_finite())
+        {
             return Err(bad("a position or normal is not finite".into()));
         }
         if self.material as usize >= materials {
@@ -283,7 +292,10 @@ impl Scene {
             }
             let world = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             if !world.is_finite() {
-                return Err(gerr(format!("node {} has a non-finite transform", node.index())));
+                return Err(gerr(format!(
+                    "node {} has a non-finite transform",
+                    node.index()
+                )));
             }
             if let (Some(cam), None) = (node.camera(), scene.camera) {
                 if let gltf::camera::Projection::Perspective(p) = cam.projection() {
@@ -324,7 +336,10 @@ impl Scene {
 /// corrupted file is an error here rather than a panic in the reader.
 fn check_accessor(acc: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
     if acc.sparse().is_some() {
-        return Err(format!("accessor {}: sparse accessors are not supported", acc.index()));
+        return Err(format!(
+            "accessor {}: sparse accessors are not supported",
+            acc.index()
+        ));
     }
     let view = acc
         .view()
@@ -388,11 +403,17 @@ fn read_primitive(prim: &gltf::Primitive, buffers: &[gltf::buffer::Data]) -> Res
         Some(i) => i.into_u32().collect(),
         None => (0..positions.len() as u32).collect(),
     };
-    if indices.len() % 3 != 0 {
-        return Err(format!("{} indices is not a whole number of triangles", indices.len()));
+    if !indices.len().is_multiple_of(3) {
+        return Err(format!(
+            "{} indices is not a whole number of triangles",
+            indices.len()
+        ));
     }
     if let Some(i) = indices.iter().find(|&&i| i as usize >= positions.len()) {
-        return Err(format!("index {i} out of range of {} vertices", positions.len()));
+        return Err(format!(
+            "index {i} out of range of {} vertices",
+            positions.len()
+        ));
     }
     if positions.iter().any(|p| !p.is_finite()) {
         return Err("a position is not finite".into());
@@ -406,7 +427,11 @@ fn read_primitive(prim: &gltf::Primitive, buffers: &[gltf::buffer::Data]) -> Res
         Some(ns) => {
             mesh.normals = ns.map(Vec3::from_array).collect();
             // Zero or non-finite normals in a file are repaired from the geometry.
-            if mesh.normals.iter().any(|n| !n.is_finite() || n.length_squared() < 1e-12) {
+            if mesh
+                .normals
+                .iter()
+                .any(|n| !n.is_finite() || n.length_squared() < 1e-12)
+            {
                 mesh.compute_normals();
             } else {
                 mesh.normals.iter_mut().for_each(|n| *n = n.normalize());

@@ -9,7 +9,10 @@ use ssro_core::{GBuffer, Projection, SsroConstants, SsroParams};
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 40) as f32) / (1u64 << 24) as f32
     }
     fn range(&mut self, lo: f32, hi: f32) -> f32 {
@@ -17,7 +20,11 @@ impl Lcg {
     }
     fn unit(&mut self) -> Vec3 {
         loop {
-            let v = Vec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
+            let v = Vec3::new(
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+            );
             if v.length_squared() > 0.01 && v.length_squared() <= 1.0 {
                 return v.normalize();
             }
@@ -50,7 +57,11 @@ fn jacobian_matches_finite_differences() {
     let proj = Projection::new(800, 600, 60.0);
     let mut rng = Lcg(2);
     for _ in 0..200 {
-        let p = Vec3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-20.0, -1.0));
+        let p = Vec3::new(
+            rng.range(-3.0, 3.0),
+            rng.range(-3.0, 3.0),
+            rng.range(-20.0, -1.0),
+        );
         let j = projection_jacobian(p, &proj);
         let h = 1e-3;
         for (axis, e) in [Vec3::X, Vec3::Y, Vec3::Z].into_iter().enumerate() {
@@ -71,12 +82,18 @@ fn march_direction_is_the_screen_direction_of_the_reflection_ray() {
     let mut rng = Lcg(3);
     let mut checked = 0;
     while checked < 500 {
-        let p = Vec3::new(rng.range(-4.0, 4.0), rng.range(-3.0, 3.0), rng.range(-30.0, -2.0));
+        let p = Vec3::new(
+            rng.range(-4.0, 4.0),
+            rng.range(-3.0, 3.0),
+            rng.range(-30.0, -2.0),
+        );
         let n = rng.unit();
         if n.dot((-p).normalize()) <= 0.05 {
             continue;
         }
-        let Some(d) = march_direction(p, n) else { continue };
+        let Some(d) = march_direction(p, n) else {
+            continue;
+        };
         let r = reflection_dir(p, n);
         // A short step along the true reflection ray, projected.
         let t = 1e-3 * p.length();
@@ -100,7 +117,11 @@ fn march_direction_is_the_screen_direction_of_the_reflection_ray() {
 fn reflection_makes_the_view_angle_with_the_normal() {
     let mut rng = Lcg(4);
     for _ in 0..100 {
-        let p = Vec3::new(rng.range(-4.0, 4.0), rng.range(-3.0, 3.0), rng.range(-30.0, -2.0));
+        let p = Vec3::new(
+            rng.range(-4.0, 4.0),
+            rng.range(-3.0, 3.0),
+            rng.range(-30.0, -2.0),
+        );
         let n = rng.unit();
         let v = (-p).normalize();
         let r = reflection_dir(p, n);
@@ -111,7 +132,14 @@ fn reflection_makes_the_view_angle_with_the_normal() {
 
 #[test]
 fn blocked_test_matches_the_angle_comparison() {
-    let c = SsroConstants::new(&SsroParams { bias_deg: 0.0, ..Default::default() }, &Projection::new(8, 8, 45.0)).unwrap();
+    let c = SsroConstants::new(
+        &SsroParams {
+            bias_deg: 0.0,
+            ..Default::default()
+        },
+        &Projection::new(8, 8, 45.0),
+    )
+    .unwrap();
     let mut rng = Lcg(5);
     let mut both = [0; 2];
     for _ in 0..5000 {
@@ -133,12 +161,18 @@ fn blocked_test_matches_the_angle_comparison() {
         // Beyond the radius nothing blocks.
         assert!(!is_blocked(n, w, cos_t, w.length() * 0.99));
     }
-    assert!(both[0] > 100 && both[1] > 100, "both outcomes exercised: {both:?}");
+    assert!(
+        both[0] > 100 && both[1] > 100,
+        "both outcomes exercised: {both:?}"
+    );
 }
 
 #[test]
 fn bias_lowers_the_threshold_angle_exactly() {
-    let params = SsroParams { bias_deg: 10.0, ..Default::default() };
+    let params = SsroParams {
+        bias_deg: 10.0,
+        ..Default::default()
+    };
     let c = SsroConstants::new(&params, &Projection::new(8, 8, 45.0)).unwrap();
     for alpha_deg in [15.0f32, 30.0, 60.0, 89.0] {
         let Threshold::Test(t) = blocking_threshold(alpha_deg.to_radians().cos(), &c) else {
@@ -146,7 +180,10 @@ fn bias_lowers_the_threshold_angle_exactly() {
         };
         assert_relative_eq!(t, (alpha_deg - 10.0).to_radians().cos(), epsilon = 1e-6);
     }
-    assert_eq!(blocking_threshold(5f32.to_radians().cos(), &c), Threshold::Visible);
+    assert_eq!(
+        blocking_threshold(5f32.to_radians().cos(), &c),
+        Threshold::Visible
+    );
     assert_eq!(blocking_threshold(-0.2, &c), Threshold::Occluded);
     assert_eq!(blocking_threshold(f32::NAN, &c), Threshold::Occluded);
 }
@@ -155,7 +192,15 @@ fn bias_lowers_the_threshold_angle_exactly() {
 fn start_offset_is_in_unit_interval_and_plain_without_jitter() {
     let proj = Projection::new(64, 64, 45.0);
     let plain = SsroConstants::new(&SsroParams::default(), &proj).unwrap();
-    let jit = SsroConstants::new(&SsroParams { jitter: true, seed: 7, ..Default::default() }, &proj).unwrap();
+    let jit = SsroConstants::new(
+        &SsroParams {
+            jitter: true,
+            seed: 7,
+            ..Default::default()
+        },
+        &proj,
+    )
+    .unwrap();
     let mut sum = 0.0;
     for y in 0..64 {
         for x in 0..64 {
@@ -166,7 +211,10 @@ fn start_offset_is_in_unit_interval_and_plain_without_jitter() {
         }
     }
     let mean = sum / 4096.0;
-    assert!((mean - 0.5).abs() < 0.02, "hash offsets are uniform, mean {mean}");
+    assert!(
+        (mean - 0.5).abs() < 0.02,
+        "hash offsets are uniform, mean {mean}"
+    );
     // Known values pin the hash so that every backend can be checked against it.
     assert_eq!(pcg_hash(0), 129708002);
     assert_eq!(pcg_hash(1), 2831084092);
@@ -182,7 +230,11 @@ fn floor_and_wall(proj: &Projection, h: f32, wall: Option<(f32, f32)>) -> GBuffe
             let i = (y * proj.width + x) as usize;
             let uv = pixel_center_ndc(x, y, proj);
             let dir_y = uv.y * proj.ty; // view-space y per unit of depth
-            let floor_z = if dir_y < 0.0 { -h / dir_y } else { f32::INFINITY };
+            let floor_z = if dir_y < 0.0 {
+                -h / dir_y
+            } else {
+                f32::INFINITY
+            };
             let wall_z = wall.and_then(|(d, wh)| {
                 let yw = h + d * dir_y; // world height where the pixel ray meets the wall
                 (yw >= 0.0 && yw <= wh).then_some(d)
@@ -220,11 +272,22 @@ fn mirror_floor_under_open_sky_is_visible_everywhere() {
     let proj = Projection::new(320, 240, 60.0);
     let g = floor_and_wall(&proj, 1.7, None);
     for bias in [0.0, 2.0] {
-        let c = SsroConstants::new(&SsroParams { bias_deg: bias, step_px: 2.0, ..Default::default() }, &proj).unwrap();
+        let c = SsroConstants::new(
+            &SsroParams {
+                bias_deg: bias,
+                step_px: 2.0,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
         let vis = run(&g, &c);
         let surface = vis.iter().filter(|v| **v != Visibility::NoSurface).count();
         assert!(surface > 30_000);
-        assert!(vis.iter().all(|v| *v != Visibility::Occluded), "bias {bias}");
+        assert!(
+            vis.iter().all(|v| *v != Visibility::Occluded),
+            "bias {bias}"
+        );
     }
 }
 
@@ -239,7 +302,15 @@ fn mirror_floor_before_a_wall_is_occluded_exactly_in_the_analytic_band() {
     // That distance's pixel row, and how far apart the samples are there.
     let row_star = (1.0 + h / (s_star * proj.ty)) * 0.5 * proj.height as f32;
     for step in [1.0f32, 4.0] {
-        let c = SsroConstants::new(&SsroParams { bias_deg: 0.0, step_px: step, ..Default::default() }, &proj).unwrap();
+        let c = SsroConstants::new(
+            &SsroParams {
+                bias_deg: 0.0,
+                step_px: step,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
         let vis = run(&g, &c);
         let (mut floor, mut occluded, mut wrong) = (0, 0, 0);
         for (i, v) in vis.iter().enumerate() {
@@ -260,7 +331,10 @@ fn mirror_floor_before_a_wall_is_occluded_exactly_in_the_analytic_band() {
             }
         }
         assert!(occluded > 1000, "the band exists: {occluded} of {floor}");
-        assert!(wrong < proj.width * (step as u32 + 2), "step {step}: {wrong} wrong");
+        assert!(
+            wrong < proj.width * (step as u32 + 2),
+            "step {step}: {wrong} wrong"
+        );
     }
 }
 
@@ -273,7 +347,11 @@ fn a_convex_sphere_does_not_occlude_itself() {
         for x in 0..256 {
             let dir = reconstruct(x, y, 1.0, &proj);
             // Solve |t dir - c|^2 = r^2 for the nearer root (t is linear depth here).
-            let (a, b, cc) = (dir.dot(dir), -2.0 * dir.dot(centre), centre.dot(centre) - radius * radius);
+            let (a, b, cc) = (
+                dir.dot(dir),
+                -2.0 * dir.dot(centre),
+                centre.dot(centre) - radius * radius,
+            );
             let disc = b * b - 4.0 * a * cc;
             if disc < 0.0 {
                 continue;
@@ -286,7 +364,15 @@ fn a_convex_sphere_does_not_occlude_itself() {
         }
     }
     for (bias, step) in [(0.0, 1.0), (0.0, 4.0), (2.0, 12.0)] {
-        let c = SsroConstants::new(&SsroParams { bias_deg: bias, step_px: step, ..Default::default() }, &proj).unwrap();
+        let c = SsroConstants::new(
+            &SsroParams {
+                bias_deg: bias,
+                step_px: step,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
         let vis = run(&g, &c);
         let surface = vis.iter().filter(|v| **v != Visibility::NoSurface).count();
         assert!(surface > 10_000);
@@ -304,15 +390,42 @@ fn a_sample_at_the_own_pixel_or_without_surface_never_blocks() {
     let i0 = 8 * 16;
     g.depth[i0] = 5.0;
     g.normal[i0] = Vec3::new(0.7, 0.0, 0.7).normalize();
-    let c = SsroConstants::new(&SsroParams { step_px: 0.25, ..Default::default() }, &proj).unwrap();
+    let c = SsroConstants::new(
+        &SsroParams {
+            step_px: 0.25,
+            ..Default::default()
+        },
+        &proj,
+    )
+    .unwrap();
     let p = reconstruct(0, 8, 5.0, &proj);
-    assert!(march_direction(p, g.normal[i0]).unwrap().x > 0.9, "marches right");
-    assert_eq!(visibility(0, 8, &g.depth, g.normal[i0], &c), Visibility::Visible);
+    assert!(
+        march_direction(p, g.normal[i0]).unwrap().x > 0.9,
+        "marches right"
+    );
+    assert_eq!(
+        visibility(0, 8, &g.depth, g.normal[i0], &c),
+        Visibility::Visible
+    );
     // A nearer wall one pixel to the right blocks.
     g.depth[i0 + 1] = 4.0;
     g.normal[i0 + 1] = Vec3::Z;
-    assert_eq!(visibility(0, 8, &g.depth, g.normal[i0], &c), Visibility::Occluded);
+    assert_eq!(
+        visibility(0, 8, &g.depth, g.normal[i0], &c),
+        Visibility::Occluded
+    );
     // The same wall beyond the radius does not.
-    let near = SsroConstants::new(&SsroParams { step_px: 0.25, radius: 0.5, ..Default::default() }, &proj).unwrap();
-    assert_eq!(visibility(0, 8, &g.depth, g.normal[i0], &near), Visibility::Visible);
+    let near = SsroConstants::new(
+        &SsroParams {
+            step_px: 0.25,
+            radius: 0.5,
+            ..Default::default()
+        },
+        &proj,
+    )
+    .unwrap();
+    assert_eq!(
+        visibility(0, 8, &g.depth, g.normal[i0], &near),
+        Visibility::Visible
+    );
 }

@@ -10,7 +10,9 @@ fn testdata(name: &str) -> Option<PathBuf> {
     match shared_testdata_dir() {
         Some(d) => Some(d.join(name)),
         None => {
-            eprintln!("SKIPPED: shared test data not found (set SSRO_TESTDATA); {name} not checked");
+            eprintln!(
+                "SKIPPED: shared test data not found (set SSRO_TESTDATA); {name} not checked"
+            );
             None
         }
     }
@@ -26,9 +28,27 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn shared_gltf_files_load_with_their_documented_counts_and_bounds() {
     let cases = [
-        ("dragon.glb", 100_000, [-7.047, 0.000, -3.151], [7.047, 9.940, 3.151], false),
-        ("bunny.glb", 69_451, [-0.0947, 0.0330, -0.0619], [0.0610, 0.1873, 0.0588], true),
-        ("cathedral.glb", 73_553, [-20.141, -15.312, -8.497], [20.141, 15.300, 8.497], true),
+        (
+            "dragon.glb",
+            100_000,
+            [-7.047, 0.000, -3.151],
+            [7.047, 9.940, 3.151],
+            false,
+        ),
+        (
+            "bunny.glb",
+            69_451,
+            [-0.0947, 0.0330, -0.0619],
+            [0.0610, 0.1873, 0.0588],
+            true,
+        ),
+        (
+            "cathedral.glb",
+            73_553,
+            [-20.141, -15.312, -8.497],
+            [20.141, 15.300, 8.497],
+            true,
+        ),
     ];
     for (file, tris, lo, hi, double_sided) in cases {
         let Some(path) = testdata(file) else { return };
@@ -36,8 +56,14 @@ fn shared_gltf_files_load_with_their_documented_counts_and_bounds() {
         assert_eq!(scene.triangle_count(), tris, "{file}");
         let (blo, bhi) = scene.bounds().unwrap();
         let tol = 2e-3 * (bhi - blo).max_element();
-        assert!((blo - Vec3::from_array(lo)).abs().max_element() < tol, "{file}: min {blo}");
-        assert!((bhi - Vec3::from_array(hi)).abs().max_element() < tol, "{file}: max {bhi}");
+        assert!(
+            (blo - Vec3::from_array(lo)).abs().max_element() < tol,
+            "{file}: min {blo}"
+        );
+        assert!(
+            (bhi - Vec3::from_array(hi)).abs().max_element() < tol,
+            "{file}: max {bhi}"
+        );
         let m = &scene.materials[scene.meshes[0].material as usize];
         assert_eq!(m.double_sided, double_sided, "{file}");
         for mesh in &scene.meshes {
@@ -49,14 +75,19 @@ fn shared_gltf_files_load_with_their_documented_counts_and_bounds() {
 
 #[test]
 fn truncated_or_corrupted_gltf_is_an_error_not_a_panic() {
-    let Some(path) = testdata("bunny.glb") else { return };
+    let Some(path) = testdata("bunny.glb") else {
+        return;
+    };
     let bytes = std::fs::read(&path).unwrap();
     let mut cases: Vec<(String, Vec<u8>)> = vec![
         ("empty".into(), vec![]),
         ("header only".into(), bytes[..12].to_vec()),
         ("json chunk cut".into(), bytes[..200].to_vec()),
         ("half".into(), bytes[..bytes.len() / 2].to_vec()),
-        ("last byte missing".into(), bytes[..bytes.len() - 1].to_vec()),
+        (
+            "last byte missing".into(),
+            bytes[..bytes.len() - 1].to_vec(),
+        ),
         ("not gltf".into(), b"hello, I am not a model".to_vec()),
     ];
     // Flip bytes across the JSON chunk: any change must be an error or a valid scene.
@@ -75,7 +106,10 @@ fn truncated_or_corrupted_gltf_is_an_error_not_a_panic() {
             Err(_) => panic!("{what}: loading panicked"),
             Ok(Err(e)) => {
                 errors += 1;
-                assert!(e.to_string().contains("broken-"), "{what}: error names the file: {e}");
+                assert!(
+                    e.to_string().contains("broken-"),
+                    "{what}: error names the file: {e}"
+                );
             }
             Ok(Ok(s)) => assert!(s.validate().is_ok(), "{what}: loaded an invalid scene"),
         }
@@ -114,7 +148,11 @@ fn gltf_without_normals_gets_computed_normals_and_node_transforms() {
     assert_eq!(scene.triangle_count(), 1);
     let m = &scene.meshes[0];
     assert_eq!(m.positions[1], Vec3::new(2.0, 0.0, -2.0));
-    assert!((m.normals[0] - Vec3::Z).length() < 1e-6, "computed normal {}", m.normals[0]);
+    assert!(
+        (m.normals[0] - Vec3::Z).length() < 1e-6,
+        "computed normal {}",
+        m.normals[0]
+    );
     // No material: glTF's default.
     assert_eq!(scene.materials[m.material as usize].metallic, 1.0);
 }
@@ -134,16 +172,28 @@ fn builtin_scenes_are_valid_and_consistently_wound() {
         for mesh in &b.scene.meshes {
             for t in mesh.indices.chunks_exact(3) {
                 let [a, bb, c] = [t[0], t[1], t[2]].map(|i| i as usize);
-                let geo = (mesh.positions[bb] - mesh.positions[a]).cross(mesh.positions[c] - mesh.positions[a]);
-                assert!(geo.length() > 0.0, "{name}/{}: degenerate triangle", mesh.name);
+                let geo = (mesh.positions[bb] - mesh.positions[a])
+                    .cross(mesh.positions[c] - mesh.positions[a]);
+                assert!(
+                    geo.length() > 0.0,
+                    "{name}/{}: degenerate triangle",
+                    mesh.name
+                );
                 let vn = mesh.normals[a] + mesh.normals[bb] + mesh.normals[c];
-                assert!(geo.dot(vn) > 0.0, "{name}/{}: winding disagrees with normals", mesh.name);
+                assert!(
+                    geo.dot(vn) > 0.0,
+                    "{name}/{}: winding disagrees with normals",
+                    mesh.name
+                );
             }
         }
     }
     let nave = builtin::scene("nave").unwrap().scene;
     assert!(nave.meshes.iter().any(|m| m.name == "thin column"));
-    assert!(matches!(builtin::scene("nope"), Err(Error::UnknownBuiltin { .. })));
+    assert!(matches!(
+        builtin::scene("nope"),
+        Err(Error::UnknownBuiltin { .. })
+    ));
 }
 
 #[test]
@@ -157,7 +207,9 @@ fn the_procedural_sky_has_a_sun_a_sky_and_a_ground() {
     assert!(sky.sample(sun).x > 10.0 * up.x, "the sun is bright");
     // A uniform environment gives exactly its radiance as irradiance (SH normalization).
     let grey = EnvMap::from_fn(64, 32, |_| Vec3::splat(0.5)).unwrap();
-    let e = grey.irradiance_sh9().irradiance(Vec3::new(0.3, 0.8, -0.2).normalize());
+    let e = grey
+        .irradiance_sh9()
+        .irradiance(Vec3::new(0.3, 0.8, -0.2).normalize());
     assert!((e - Vec3::splat(0.5)).abs().max_element() < 5e-3, "{e}");
     // Light only from above: an up-facing normal receives it, a down-facing one nothing.
     let top = EnvMap::from_fn(128, 64, |d| Vec3::splat(if d.y > 0.0 { 1.0 } else { 0.0 })).unwrap();
@@ -169,7 +221,13 @@ fn the_procedural_sky_has_a_sun_a_sky_and_a_ground() {
 #[test]
 fn the_environment_lookup_round_trips_directions() {
     use ssro_core::envmap::{env_dir, env_uv};
-    for d in [Vec3::X, -Vec3::X, Vec3::Z, -Vec3::Z, Vec3::new(0.3, 0.5, -0.8).normalize()] {
+    for d in [
+        Vec3::X,
+        -Vec3::X,
+        Vec3::Z,
+        -Vec3::Z,
+        Vec3::new(0.3, 0.5, -0.8).normalize(),
+    ] {
         let back = env_dir(env_uv(d));
         assert!((back - d).length() < 1e-5, "{d} -> {back}");
     }
@@ -182,7 +240,11 @@ fn shared_hdr_maps_load() {
         let Some(path) = testdata(file) else { return };
         let env = EnvMap::load(&path).unwrap();
         assert_eq!((env.width, env.height), (1024, 512));
-        let peak = env.texels.iter().map(|t| t.max_element()).fold(0.0, f32::max);
+        let peak = env
+            .texels
+            .iter()
+            .map(|t| t.max_element())
+            .fold(0.0, f32::max);
         assert!(peak > 30.0, "{file}: HDR range kept, peak {peak}");
     }
 }
@@ -193,30 +255,75 @@ fn bad_parameters_are_rejected_not_clamped() {
     ok.validate().unwrap();
     let bad = [
         SsroParams { step_px: 0.0, ..ok },
-        SsroParams { step_px: -1.0, ..ok },
-        SsroParams { step_px: f32::NAN, ..ok },
-        SsroParams { step_px: f32::INFINITY, ..ok },
-        SsroParams { max_samples: 0, ..ok },
+        SsroParams {
+            step_px: -1.0,
+            ..ok
+        },
+        SsroParams {
+            step_px: f32::NAN,
+            ..ok
+        },
+        SsroParams {
+            step_px: f32::INFINITY,
+            ..ok
+        },
+        SsroParams {
+            max_samples: 0,
+            ..ok
+        },
         SsroParams { radius: 0.0, ..ok },
-        SsroParams { radius: f32::NAN, ..ok },
-        SsroParams { bias_deg: -1.0, ..ok },
-        SsroParams { bias_deg: 90.0, ..ok },
-        SsroParams { dark: [f32::NAN, 0.0, 0.0], ..ok },
+        SsroParams {
+            radius: f32::NAN,
+            ..ok
+        },
+        SsroParams {
+            bias_deg: -1.0,
+            ..ok
+        },
+        SsroParams {
+            bias_deg: 90.0,
+            ..ok
+        },
+        SsroParams {
+            dark: [f32::NAN, 0.0, 0.0],
+            ..ok
+        },
     ];
     for p in bad {
-        assert!(matches!(p.validate(), Err(Error::InvalidParameter { .. })), "{p:?}");
+        assert!(
+            matches!(p.validate(), Err(Error::InvalidParameter { .. })),
+            "{p:?}"
+        );
     }
     let cam = Camera::default();
     cam.validate().unwrap();
     for c in [
         Camera { width: 0, ..cam },
         Camera { height: 0, ..cam },
-        Camera { width: 100_000, ..cam },
-        Camera { fov_y_deg: 0.0, ..cam },
-        Camera { fov_y_deg: 180.0, ..cam },
-        Camera { target: cam.eye, ..cam },
-        Camera { eye: Vec3::NAN, ..cam },
-        Camera { up: Vec3::new(0.0, -1.0, -5.0), ..cam },
+        Camera {
+            width: 100_000,
+            ..cam
+        },
+        Camera {
+            fov_y_deg: 0.0,
+            ..cam
+        },
+        Camera {
+            fov_y_deg: 180.0,
+            ..cam
+        },
+        Camera {
+            target: cam.eye,
+            ..cam
+        },
+        Camera {
+            eye: Vec3::NAN,
+            ..cam
+        },
+        Camera {
+            up: Vec3::new(0.0, -1.0, -5.0),
+            ..cam
+        },
         Camera { near: 0.0, ..cam },
     ] {
         assert!(c.validate().is_err(), "{c:?}");

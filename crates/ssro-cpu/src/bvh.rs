@@ -63,8 +63,16 @@ impl SceneBvh {
             BvhBuildParams::medium_build(),
             &mut std::time::Duration::default(),
         );
-        let tris = bvh.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
-        let info = bvh.primitive_indices.iter().map(|&i| info[i as usize]).collect();
+        let tris = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| tris[i as usize])
+            .collect();
+        let info = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| info[i as usize])
+            .collect();
         Ok(SceneBvh { bvh, tris, info })
     }
 

@@ -94,7 +94,9 @@ pub fn composite(
     dark: Vec3,
 ) -> Result<Vec<Vec3>> {
     if (visibility.width, visibility.height) != (g.width, g.height) {
-        return Err(Error::SizeMismatch("visibility and G-buffer sizes differ".into()));
+        return Err(Error::SizeMismatch(
+            "visibility and G-buffer sizes differ".into(),
+        ));
     }
     let proj = camera.projection();
     let to_world = camera.view_to_world_rotation();
@@ -108,7 +110,10 @@ pub fn composite(
                 *px = env.sample((to_world * eye_dir).normalize());
                 continue;
             }
-            let m = materials.get(g.material[i] as usize).cloned().unwrap_or_default();
+            let m = materials
+                .get(g.material[i] as usize)
+                .cloned()
+                .unwrap_or_default();
             let p = reconstruct(x as u32, y as u32, g.depth[i], &proj);
             let n = g.normal[i].normalize();
             let r = ssro::reflection_dir(p, n);
@@ -116,7 +121,15 @@ pub fn composite(
             let visible = visibility.data[i] == Visibility::Visible.code();
             let reflected = env.sample((to_world * r).normalize());
             let irradiance = sh.irradiance(to_world * n);
-            *px = shade_surface(m.albedo(), m.f0(), cos_nv, irradiance, reflected, visible, dark);
+            *px = shade_surface(
+                m.albedo(),
+                m.f0(),
+                cos_nv,
+                irradiance,
+                reflected,
+                visible,
+                dark,
+            );
         }
     });
     Ok(out)
@@ -144,7 +157,9 @@ pub fn reference_visibility(
         return Err(Error::param("radius", format!("{radius} must be > 0")));
     }
     if (g.width, g.height) != (camera.width, camera.height) {
-        return Err(Error::SizeMismatch("G-buffer and camera sizes differ".into()));
+        return Err(Error::SizeMismatch(
+            "G-buffer and camera sizes differ".into(),
+        ));
     }
     let proj = camera.projection();
     let inv_view = camera.view().inverse();
@@ -164,7 +179,12 @@ pub fn reference_visibility(
             let r = ssro::reflection_dir(p, n);
             let origin = inv_view.transform_point3(p) + to_world * n * (REFERENCE_EPSILON * z);
             let blocked = bvh.any_hit(origin, (to_world * r).normalize(), 0.0, radius);
-            *out = if blocked { Visibility::Occluded } else { Visibility::Visible }.code();
+            *out = if blocked {
+                Visibility::Occluded
+            } else {
+                Visibility::Visible
+            }
+            .code();
         }
         report(progress, 1);
     });

@@ -1,0 +1,212 @@
+//! The CPU backend: G-buffer rays, back faces, the reference, and SSRO against it.
+
+use glam::{Vec2, Vec3};
+use ssro_core::builtin::{self, quad_y};
+use ssro_core::ssro::Visibility;
+use ssro_core::{Camera, Material, Mesh, Scene, SsroConstants, SsroParams};
+use ssro_cpu::{reference_visibility, render_gbuffer, ssro_pass, SceneBvh};
+
+fn material(double_sided: bool) -> Material {
+    Material {
+        double_sided,
+        ..builtin::floor_material()
+    }
+}
+
+/// A vertical wall facing +Z at `z`, from x0..x1 and y 0..h.
+fn wall(z: f32, x0: f32, x1: f32, h: f32, m: u32) -> Mesh {
+    Mesh {
+        name: "wall".into(),
+        positions: vec![
+            Vec3::new(x0, 0.0, z),
+            Vec3::new(x1, 0.0, z),
+            Vec3::new(x1, h, z),
+            Vec3::new(x0, h, z),
+        ],
+        normals: vec![Vec3::Z; 4],
+        indices: vec![0, 1, 2, 0, 2, 3],
+        material: m,
+    }
+}
+
+fn camera(eye: Vec3, target: Vec3, w: u32, h: u32, fov: f32) -> Camera {
+    Camera {
+        eye,
+        target,
+        up: Vec3::Y,
+        fov_y_deg: fov,
+        near: 0.01,
+        far: 1000.0,
+        width: w,
+        height: h,
+    }
+}
+
+#[test]
+fn gbuffer_depth_and_normals_of_a_floor_are_exact() {
+    let mut scene = Scene::default();
+    let m = scene.add_material(material(false));
+    scene
+        .meshes
+        .push(quad_y("floor", Vec2::ZERO, 100.0, 0.0, m));
+    let cam = camera(
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(0.0, 1.0, -4.0),
+        160,
+        120,
+        60.0,
+    );
+    let g = render_gbuffer(&SceneBvh::build(&scene).unwrap(), &cam, None).unwrap();
+    let proj = cam.projection();
+    let to_world = cam.view_to_world_rotation();
+    let view = cam.view();
+    let mut surface = 0;
+    for y in 0..120 {
+        for x in 0..160 {
+            let i = (y * 160 + x) as usize;
+            // Analytic: the world ray through the pixel centre meets y = 0.
+            let dv = ssro_core::ssro::reconstruct(x, y, 1.0, &proj);
+            let dw = to_world * dv;
+            if dw.y >= -1e-3 {
+                assert_eq!(g.depth[i], 0.0, "sky at {x},{y}");
+                continue;
+            }
+            let z = 2.0 / -dw.y; // depth-1 direction scaled to reach the floor
+            let hit = cam.eye + dw * z;
+            if hit.x.abs() > 99.0 || hit.z.abs() > 99.0 {
+                continue; // at or past the quad's edge
+            }
+            surface += 1;
+            assert!(
+                (g.depth[i] - z).abs() <= 1e-4 * z,
+                "{x},{y}: {} vs {z}",
+                g.depth[i]
+            );
+            let n = view.transform_vector3(Vec3::Y);
+            assert!((g.normal[i] - n).length() < 1e-5);
+            assert_eq!(g.material[i], m);
+        }
+    }
+    assert!(surface > 5000);
+}
+
+#[test]
+fn back_faces_of_double_sided_materials_get_reversed_normals() {
+    for double_sided in [true, false] {
+        let mut scene = Scene::default();
+        let m = scene.add_material(material(double_sided));
+        scene.meshes.push(wall(0.0, -5.0, 5.0, 5.0, m)); // faces +Z
+                                                         // Seen from -Z, the camera sees its back.
+        let cam = camera(
+            Vec3::new(0.0, 2.5, -6.0),
+            Vec3::new(0.0, 2.5, 0.0),
+            32,
+            32,
+            40.0,
+        );
+        let g = render_gbuffer(&SceneBvh::build(&scene).unwrap(), &cam, None).unwrap();
+        let i = 16 * 32 + 16;
+        assert!(g.depth[i] > 0.0, "no back-face culling");
+        // The eye looks down -Z in view space: a normal facing it has n.z > 0.
+        let facing = g.normal[i].z > 0.9;
+        assert_eq!(
+            facing, double_sided,
+            "double_sided {double_sided}: normal {}",
+            g.normal[i]
+        );
+    }
+}
+
+#[test]
+fn reference_matches_the_analytic_wall_reflection_band() {
+    let (h, d, wall_h) = (1.5f32, 12.0f32, 2.5f32);
+    let mut scene = Scene::default();
+    let m = scene.add_material(material(true));
+    scene
+        .meshes
+        .push(quad_y("floor", Vec2::new(0.0, -d * 0.5), d * 0.5, 0.0, m));
+    scene.meshes.push(wall(-d, -50.0, 50.0, wall_h, m));
+    let cam = camera(
+        Vec3::new(0.0, h, 0.0),
+        Vec3::new(0.0, h, -1.0),
+        200,
+        150,
+        60.0,
+    );
+    let bvh = SceneBvh::build(&scene).unwrap();
+    let g = render_gbuffer(&bvh, &cam, None).unwrap();
+    let r = reference_visibility(&bvh, &g, &cam, f32::INFINITY, None).unwrap();
+    let s_star = d * h / (h + wall_h);
+    let floor_n = cam.view().transform_vector3(Vec3::Y);
+    let (mut floor, mut occluded) = (0, 0);
+    for i in 0..g.len() {
+        if !g.has_surface(i) || (g.normal[i] - floor_n).length() > 1e-4 {
+            continue;
+        }
+        let x = (i % 200) as f32 - 100.0;
+        if x.abs() > 60.0 {
+            continue; // the reflection must meet the finite wall, not pass its end
+        }
+        floor += 1;
+        let z = g.depth[i];
+        if (z - s_star).abs() < 0.02 * s_star {
+            continue; // the boundary row
+        }
+        let occ = r.data[i] == Visibility::Occluded.code();
+        occluded += occ as u32;
+        assert_eq!(occ, z >= s_star, "floor depth {z}, band from {s_star}");
+    }
+    assert!(
+        floor > 1000 && occluded > 100,
+        "{floor} floor px, {occluded} occluded"
+    );
+}
+
+#[test]
+fn ssro_agrees_with_the_reference_where_the_height_field_holds() {
+    let b = builtin::scene("boxes").unwrap();
+    let cam = b.scene.default_camera(480, 384).unwrap();
+    let bvh = SceneBvh::build(&b.scene).unwrap();
+    let g = render_gbuffer(&bvh, &cam, None).unwrap();
+    let params = SsroParams {
+        step_px: 1.0,
+        radius: b.radius,
+        ..Default::default()
+    };
+    let vis = ssro_pass(&g, &SsroConstants::new(&params, &cam.projection()).unwrap()).unwrap();
+    let r = reference_visibility(&bvh, &g, &cam, b.radius, None).unwrap();
+    let a = vis.agreement(&r).unwrap();
+    let occ = r.counts().occluded;
+    eprintln!(
+        "boxes: agreement {:.4}, reference occluded {occ}",
+        a.fraction()
+    );
+    assert!(
+        occ > 1000,
+        "the scene has occlusion to get right ({occ} px)"
+    );
+    assert!(
+        a.fraction() >= 0.99,
+        "agreement {:.4} ({a:?})",
+        a.fraction()
+    );
+}
+
+#[test]
+fn ssro_pass_rejects_constants_for_another_size() {
+    let g = ssro_core::GBuffer::empty(8, 8).unwrap();
+    let c = SsroConstants::new(
+        &SsroParams::default(),
+        &ssro_core::Projection::new(9, 8, 45.0),
+    )
+    .unwrap();
+    assert!(matches!(
+        ssro_pass(&g, &c),
+        Err(ssro_core::Error::SizeMismatch(_))
+    ));
+}
+
+#[test]
+fn an_empty_scene_is_an_error() {
+    assert!(SceneBvh::build(&Scene::default()).is_err());
+}

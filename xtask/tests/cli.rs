@@ -1,0 +1,128 @@
+//! The `render` command end to end: files written, bad input refused with one line and
+//! no files left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("xtask-cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn render(args: &[&str], out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .arg("render")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("runs")
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|r| {
+            r.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn render_writes_every_file_of_the_frame() {
+    let out = out_dir("ok");
+    let o = render(
+        &[
+            "--scene",
+            "builtin:knot",
+            "--width",
+            "96",
+            "--height",
+            "64",
+            "--reference",
+        ],
+        &out,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        files(&out),
+        [
+            "color.png",
+            "depth.exr",
+            "depth.png",
+            "normal.exr",
+            "normal.png",
+            "reference_visibility.png",
+            "render.json",
+            "visibility.png"
+        ]
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("render.json")).unwrap()).unwrap();
+    let c = &json["counts"];
+    assert_eq!(
+        c["surface"].as_u64().unwrap(),
+        c["visible"].as_u64().unwrap() + c["occluded"].as_u64().unwrap()
+    );
+    assert!(
+        c["occluded"].as_u64().unwrap() > 0,
+        "the knot occludes itself"
+    );
+    assert!(json["timings_ms"]["ssro"].as_f64().unwrap() >= 0.0);
+    // The visibility image holds only the three documented levels.
+    let vis = image::open(out.join("visibility.png")).unwrap().to_luma8();
+    assert_eq!(vis.dimensions(), (96, 64));
+    assert!(vis.pixels().all(|p| [0, 128, 255].contains(&p.0[0])));
+    // The EXR G-buffer reproduces the visibility exactly.
+    let g = ssro_core::GBuffer::read_exr(&out.join("depth.exr"), &out.join("normal.exr")).unwrap();
+    let cam = json["camera"].clone();
+    let proj = ssro_core::Projection::new(96, 64, cam["fov_y_deg"].as_f64().unwrap() as f32);
+    let params: ssro_core::SsroParams = serde_json::from_value(json["params"].clone()).unwrap();
+    let again =
+        ssro_cpu::ssro_pass(&g, &ssro_core::SsroConstants::new(&params, &proj).unwrap()).unwrap();
+    assert_eq!(
+        again.data,
+        vis.into_raw(),
+        "visibility recomputed from depth.exr/normal.exr"
+    );
+}
+
+#[test]
+fn bad_input_is_one_error_line_and_leaves_no_files() {
+    let broken = out_dir("broken-input");
+    std::fs::create_dir_all(&broken).unwrap();
+    let truncated = broken.join("truncated.glb");
+    std::fs::write(&truncated, b"glTF\x02\x00\x00\x00\xff\xff\x00\x00").unwrap();
+    let cases: Vec<Vec<String>> = vec![
+        vec!["--step".into(), "0".into()],
+        vec!["--width".into(), "0".into()],
+        vec!["--height".into(), "1000000".into()],
+        vec!["--radius".into(), "-1".into()],
+        vec!["--scene".into(), "/nonexistent/model.glb".into()],
+        vec!["--scene".into(), truncated.display().to_string()],
+        vec!["--scene".into(), "builtin:nope".into()],
+        vec!["--env".into(), "/nonexistent/sky.hdr".into()],
+        vec!["--eye".into(), "1,2".into()],
+        vec![
+            "--eye".into(),
+            "0,0,0".into(),
+            "--target".into(),
+            "0,0,0".into(),
+        ],
+    ];
+    for (k, args) in cases.iter().enumerate() {
+        let out = out_dir(&format!("bad-{k}"));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = render(&args, &out);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} should fail");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert!(err.to_lowercase().contains("error"), "{args:?}: {err}");
+        assert!(files(&out).is_empty(), "{args:?} left {:?}", files(&out));
+    }
+}
