@@ -1,0 +1,217 @@
+//! The composite pass: shading with the SSRO visibility into linear RGB.
+
+use bytemuck::{Pod, Zeroable};
+use ssro_core::{Camera, EnvMap, Material, Sh9, SsroConstants};
+use wgpu::util::DeviceExt;
+
+use crate::error::scoped;
+use crate::textures::{texture, write, UploadedGBuffer};
+use crate::{GpuContext, Result};
+
+/// One material as the shader reads it (`struct MaterialGpu` in `composite.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct MaterialGpu {
+    albedo: [f32; 4],
+    f0: [f32; 4],
+}
+
+/// `struct CompositeUniform` in `composite.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct CompositeUniform {
+    c: SsroConstants,
+    world_from_view: [[f32; 4]; 3],
+    sh: [[f32; 4]; 9],
+    env_width: u32,
+    env_height: u32,
+    _pad: [u32; 2],
+}
+
+/// The composite compute pipeline, with the environment map and materials it shades with.
+pub struct CompositePass {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+    env: wgpu::Texture,
+    sh: Sh9,
+    materials: wgpu::Buffer,
+}
+
+impl CompositePass {
+    /// Builds the pipeline and uploads the environment (as `Rgba32Float`, read with
+    /// `textureLoad` and filtered in the shader exactly as `EnvMap::sample` does) and the
+    /// materials.
+    pub fn new(ctx: &GpuContext, env: &EnvMap, sh: Sh9, materials: &[Material]) -> Result<Self> {
+        let device = &ctx.device;
+        let module = crate::shaders::create(device, "composite")?;
+        let env_tex = texture(
+            ctx,
+            "environment",
+            env.width,
+            env.height,
+            wgpu::TextureFormat::Rgba32Float,
+            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        );
+        let texels: Vec<[f32; 4]> = env.texels.iter().map(|t| [t.x, t.y, t.z, 1.0]).collect();
+        write(ctx, &env_tex, bytemuck::cast_slice(&texels), 16);
+        let mats: Vec<MaterialGpu> = materials
+            .iter()
+            .map(|m| {
+                let (a, f) = (m.albedo(), m.f0());
+                MaterialGpu {
+                    albedo: [a.x, a.y, a.z, 0.0],
+                    f0: [f.x, f.y, f.z, 0.0],
+                }
+            })
+            .collect();
+        let tex = |binding, sample_type| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Texture {
+                sample_type,
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let float = wgpu::TextureSampleType::Float { filterable: false };
+        scoped(device, "composite pipeline", || {
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("composite"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    tex(1, float),
+                    tex(2, float),
+                    tex(3, wgpu::TextureSampleType::Uint),
+                    tex(4, float),
+                    tex(5, float),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 6,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: true },
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 7,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::StorageTexture {
+                            access: wgpu::StorageTextureAccess::WriteOnly,
+                            format: wgpu::TextureFormat::Rgba32Float,
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("composite"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("composite"),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("composite_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            let materials = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("materials"),
+                contents: bytemuck::cast_slice(&mats),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            CompositePass {
+                pipeline,
+                layout,
+                env: env_tex,
+                sh,
+                materials,
+            }
+        })
+    }
+
+    /// Records the composite of `gbuffer` and `visibility` (an `R32Float` visibility
+    /// texture from [`crate::SsroPass`]) into `output` (`Rgba32Float`, storage).
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        gbuffer: &UploadedGBuffer,
+        visibility: &wgpu::Texture,
+        output: &wgpu::Texture,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) -> Result<()> {
+        let r = camera.view_to_world_rotation();
+        let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
+        let uniform = CompositeUniform {
+            c: *constants,
+            world_from_view: [col(r.x_axis), col(r.y_axis), col(r.z_axis)],
+            sh: self.sh.to_gpu(),
+            env_width: self.env.width(),
+            env_height: self.env.height(),
+            _pad: [0; 2],
+        };
+        let views = [
+            &gbuffer.depth,
+            &gbuffer.normal,
+            &gbuffer.material,
+            visibility,
+            &self.env,
+            output,
+        ]
+        .map(|t| t.create_view(&Default::default()));
+        let bind_group = scoped(device, "composite bind group", || {
+            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("composite uniform"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let mut entries = vec![wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buf.as_entire_binding(),
+            }];
+            for (i, v) in views.iter().enumerate().take(5) {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: i as u32 + 1,
+                    resource: wgpu::BindingResource::TextureView(v),
+                });
+            }
+            entries.push(wgpu::BindGroupEntry {
+                binding: 6,
+                resource: self.materials.as_entire_binding(),
+            });
+            entries.push(wgpu::BindGroupEntry {
+                binding: 7,
+                resource: wgpu::BindingResource::TextureView(&views[5]),
+            });
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("composite"),
+                layout: &self.layout,
+                entries: &entries,
+            })
+        })?;
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("composite"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
+        Ok(())
+    }
+}

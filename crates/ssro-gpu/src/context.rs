@@ -1,0 +1,99 @@
+//! Headless device creation on any adapter.
+
+use crate::{GpuError, Result};
+
+/// A headless wgpu device and queue, and which adapter they run on.
+pub struct GpuContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// The adapter chosen.
+    pub adapter_info: wgpu::AdapterInfo,
+    /// Features the adapter has that the benchmark can use (timestamp queries).
+    pub features: wgpu::Features,
+}
+
+impl GpuContext {
+    /// Finds an adapter and makes a device. `WGPU_BACKEND` (e.g. `vulkan`, `gl`) limits
+    /// the backends searched and `WGPU_ADAPTER_NAME` picks an adapter by a substring of
+    /// its name; otherwise the highest-performance adapter wins (a real GPU over Mesa's
+    /// lavapipe/llvmpipe). No adapter is an error, not a panic.
+    pub fn new() -> Result<Self> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        if std::env::var_os("WGPU_BACKEND").is_none() {
+            desc.backends = wgpu::Backends::all();
+        }
+        let backends = desc.backends;
+        let instance = wgpu::Instance::new(desc);
+        let adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        let name = std::env::var("WGPU_ADAPTER_NAME")
+            .ok()
+            .map(|s| s.to_lowercase());
+        let rank = |a: &wgpu::Adapter| match a.get_info().device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu => 2,
+            wgpu::DeviceType::Cpu => 3,
+            wgpu::DeviceType::Other => 4,
+        };
+        let available = adapters
+            .iter()
+            .map(|a| {
+                let i = a.get_info();
+                format!("{} ({:?})", i.name, i.backend)
+            })
+            .collect::<Vec<_>>();
+        let adapter = adapters
+            .into_iter()
+            .filter(|a| {
+                name.as_ref()
+                    .is_none_or(|n| a.get_info().name.to_lowercase().contains(n))
+            })
+            .min_by_key(|a| (rank(a), a.get_info().backend != wgpu::Backend::Vulkan))
+            .ok_or_else(|| GpuError::NoAdapter {
+                backends: format!("{backends:?}"),
+                name: name
+                    .as_ref()
+                    .map(|n| format!(", WGPU_ADAPTER_NAME={n}"))
+                    .unwrap_or_default(),
+                available: if available.is_empty() {
+                    "none".into()
+                } else {
+                    available.join(", ")
+                },
+            })?;
+        let info = adapter.get_info();
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("ssro"),
+            required_features: features,
+            required_limits: wgpu::Limits::default().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::Device {
+            adapter: info.name.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(GpuContext {
+            device,
+            queue,
+            adapter_info: info,
+            features,
+        })
+    }
+
+    /// `name (backend, device type)`, for reports.
+    pub fn adapter_name(&self) -> String {
+        let i = &self.adapter_info;
+        format!("{} ({:?}, {:?})", i.name, i.backend, i.device_type)
+    }
+
+    /// Blocks until the GPU has finished all submitted work.
+    pub fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| GpuError::Readback(e.to_string()))
+    }
+}

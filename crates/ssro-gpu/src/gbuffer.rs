@@ -1,0 +1,276 @@
+//! The G-buffer raster pass.
+
+use bytemuck::{Pod, Zeroable};
+use ssro_core::{Camera, Scene};
+use wgpu::util::DeviceExt;
+
+use crate::error::scoped;
+use crate::textures::{texture, UploadedGBuffer};
+use crate::{GpuContext, Result};
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct Vertex {
+    position: [f32; 3],
+    normal: [f32; 3],
+    material: u32,
+}
+
+/// A scene's triangles on the GPU: one vertex buffer (position, normal, material) for
+/// every mesh, and each material's double-sided flag.
+pub struct GpuMesh {
+    vertices: wgpu::Buffer,
+    vertex_count: u32,
+    double_sided: wgpu::Buffer,
+}
+
+impl GpuMesh {
+    /// Uploads every triangle of a validated scene.
+    pub fn new(ctx: &GpuContext, scene: &Scene) -> Result<Self> {
+        scene.validate()?;
+        let mut verts = Vec::with_capacity(scene.triangle_count() * 3);
+        for m in &scene.meshes {
+            for &i in &m.indices {
+                verts.push(Vertex {
+                    position: m.positions[i as usize].to_array(),
+                    normal: m.normals[i as usize].to_array(),
+                    material: m.material,
+                });
+            }
+        }
+        let flags: Vec<u32> = scene
+            .materials
+            .iter()
+            .map(|m| m.double_sided as u32)
+            .collect();
+        scoped(&ctx.device, "mesh upload", || GpuMesh {
+            vertices: ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("vertices"),
+                    contents: bytemuck::cast_slice(&verts),
+                    usage: wgpu::BufferUsages::VERTEX,
+                }),
+            vertex_count: verts.len() as u32,
+            double_sided: ctx
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("double-sided flags"),
+                    contents: bytemuck::cast_slice(&flags),
+                    usage: wgpu::BufferUsages::STORAGE,
+                }),
+        })
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GBufferUniform {
+    view: [[f32; 4]; 4],
+    clip_from_view: [[f32; 4]; 4],
+}
+
+/// The G-buffer targets of one size: the three colour targets of [`UploadedGBuffer`]
+/// plus the hardware depth buffer used for the z-test.
+pub struct GBufferTargets {
+    /// Linear depth, normal and material.
+    pub gbuffer: UploadedGBuffer,
+    /// `Depth32Float` z-buffer (standard Z, cleared to 1).
+    pub zbuffer: wgpu::Texture,
+}
+
+impl GBufferTargets {
+    /// Allocates targets of `width x height`.
+    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Self {
+        GBufferTargets {
+            gbuffer: UploadedGBuffer::new(
+                ctx,
+                width,
+                height,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ),
+            zbuffer: texture(
+                ctx,
+                "z-buffer",
+                width,
+                height,
+                wgpu::TextureFormat::Depth32Float,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+        }
+    }
+}
+
+/// The raster pipeline that fills a [`GBufferTargets`].
+pub struct GBufferPass {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl GBufferPass {
+    /// Builds the pipeline on `device`.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let module = crate::shaders::create(device, "gbuffer")?;
+        scoped(device, "gbuffer pipeline", || {
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("gbuffer"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::VERTEX,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 1,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Storage { read_only: true },
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("gbuffer"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let target = |format| {
+                Some(wgpu::ColorTargetState {
+                    format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })
+            };
+            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("gbuffer"),
+                layout: Some(&pl),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("gbuffer_vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("gbuffer_fs"),
+                    compilation_options: Default::default(),
+                    targets: &[
+                        target(wgpu::TextureFormat::R32Float),
+                        target(wgpu::TextureFormat::Rgba32Float),
+                        target(wgpu::TextureFormat::R32Uint),
+                    ],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            GBufferPass { pipeline, layout }
+        })
+    }
+
+    /// Records the raster of `mesh` seen by `camera` into `targets` (cleared first).
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        targets: &GBufferTargets,
+    ) -> Result<()> {
+        camera.validate()?;
+        let uniform = GBufferUniform {
+            view: camera.view().to_cols_array_2d(),
+            clip_from_view: camera.clip_from_view().to_cols_array_2d(),
+        };
+        let g = &targets.gbuffer;
+        let views = [&g.depth, &g.normal, &g.material, &targets.zbuffer]
+            .map(|t| t.create_view(&Default::default()));
+        let bind_group = scoped(device, "gbuffer bind group", || {
+            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("gbuffer uniform"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("gbuffer"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: buf.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: mesh.double_sided.as_entire_binding(),
+                    },
+                ],
+            })
+        })?;
+        let clear = |c: f64| wgpu::Operations {
+            load: wgpu::LoadOp::Clear(wgpu::Color {
+                r: c,
+                g: 0.0,
+                b: 0.0,
+                a: 0.0,
+            }),
+            store: wgpu::StoreOp::Store,
+        };
+        let attach = |view, c| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: clear(c),
+            })
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("gbuffer"),
+            color_attachments: &[
+                attach(&views[0], 0.0),
+                attach(&views[1], 0.0),
+                attach(&views[2], u32::MAX as f64),
+            ],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &views[3],
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+        pass.draw(0..mesh.vertex_count, 0..1);
+        Ok(())
+    }
+}

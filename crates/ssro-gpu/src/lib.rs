@@ -1,0 +1,37 @@
+//! # ssro-gpu
+//!
+//! The GPU backend of ssro on wgpu. Three passes, each a WGSL file in the top-level
+//! `shaders/` sharing `common.wgsl`, which mirrors `ssro_core`'s per-pixel functions
+//! name for name:
+//!
+//! - [`GBufferPass`] (`gbuffer.wgsl`): rasterizes a scene into linear depth, view-space
+//!   normal and material index at pixel centres, without back-face culling.
+//! - [`SsroPass`] (`ssro.wgsl`): the SSRO compute pass. Made once from **your**
+//!   `wgpu::Device`, it records into **your** `CommandEncoder`, reading your depth
+//!   (linear, or a hardware `Depth32Float` buffer) and normals (view or world space) and
+//!   writing visibility into a texture you own. See [`SsroPass::record`].
+//! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
+//!
+//! [`GpuContext`] makes a headless device on any adapter (honouring `WGPU_BACKEND` and
+//! `WGPU_ADAPTER_NAME`); [`Renderer`] runs a whole frame and reads the results back;
+//! [`upload_gbuffer`] and [`ssro_on_gbuffer`] feed a CPU G-buffer to the GPU pass.
+
+mod composite;
+mod context;
+mod error;
+mod gbuffer;
+mod renderer;
+pub mod shaders;
+mod ssro;
+pub mod testing;
+mod textures;
+
+pub use composite::CompositePass;
+pub use context::GpuContext;
+pub use error::{GpuError, Result};
+pub use gbuffer::{GBufferPass, GBufferTargets, GpuMesh};
+pub use renderer::{Frame, FrameTimings, Renderer};
+pub use ssro::{
+    ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroInputs, SsroPass,
+};
+pub use textures::{read_texture, UploadedGBuffer};

@@ -1,0 +1,135 @@
+//! A whole frame on the GPU: G-buffer, SSRO and composite, read back for comparison.
+
+use std::time::Instant;
+
+use glam::Vec3;
+use ssro_core::ssro::VisibilityMap;
+use ssro_core::{Camera, EnvMap, GBuffer, Scene, SsroConstants};
+
+use crate::ssro::{read_visibility, visibility_texture};
+use crate::textures::{read_texture, texture};
+use crate::{
+    CompositePass, DepthInput, GBufferPass, GBufferTargets, GpuContext, GpuMesh, InputDecode,
+    NormalInput, Result, SsroInputs, SsroPass,
+};
+
+/// Wall times of one frame's stages in milliseconds, each fenced (submit and wait).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTimings {
+    /// G-buffer raster.
+    pub gbuffer: f64,
+    /// SSRO compute pass.
+    pub ssro: f64,
+    /// Composite compute pass.
+    pub composite: f64,
+}
+
+/// Everything one GPU frame produced, read back to the CPU.
+pub struct Frame {
+    /// The G-buffer the GPU rasterized.
+    pub gbuffer: GBuffer,
+    /// SSRO visibility codes.
+    pub visibility: VisibilityMap,
+    /// Linear RGB.
+    pub color: Vec<Vec3>,
+    /// Fenced wall times.
+    pub timings: FrameTimings,
+}
+
+/// The three passes of the GPU backend over one scene and environment.
+pub struct Renderer {
+    mesh: GpuMesh,
+    gbuffer: GBufferPass,
+    ssro: SsroPass,
+    composite: CompositePass,
+}
+
+impl Renderer {
+    /// Uploads the scene and environment and builds the pipelines.
+    pub fn new(ctx: &GpuContext, scene: &Scene, env: &EnvMap) -> Result<Self> {
+        Ok(Renderer {
+            mesh: GpuMesh::new(ctx, scene)?,
+            gbuffer: GBufferPass::new(&ctx.device)?,
+            ssro: SsroPass::new(&ctx.device)?,
+            composite: CompositePass::new(ctx, env, env.irradiance_sh9(), &scene.materials)?,
+        })
+    }
+
+    /// The SSRO pass, for running it on other inputs.
+    pub fn ssro_pass(&self) -> &SsroPass {
+        &self.ssro
+    }
+
+    /// Renders one frame and reads back G-buffer, visibility and colour.
+    pub fn render(
+        &self,
+        ctx: &GpuContext,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) -> Result<Frame> {
+        camera.validate()?;
+        let (w, h) = (camera.width, camera.height);
+        if (w, h) != (constants.width, constants.height) {
+            return Err(ssro_core::Error::SizeMismatch(
+                "camera and SSRO constants sizes differ".into(),
+            )
+            .into());
+        }
+        let dev = &ctx.device;
+        let targets = GBufferTargets::new(ctx, w, h);
+        let vis = visibility_texture(ctx, w, h);
+        let color = texture(
+            ctx,
+            "color",
+            w,
+            h,
+            wgpu::TextureFormat::Rgba32Float,
+            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+        );
+        let mut timings = FrameTimings::default();
+        let stage = |f: &mut dyn FnMut(&mut wgpu::CommandEncoder) -> Result<()>| -> Result<f64> {
+            let t = Instant::now();
+            let mut enc = dev.create_command_encoder(&Default::default());
+            f(&mut enc)?;
+            ctx.queue.submit([enc.finish()]);
+            ctx.wait()?;
+            Ok(t.elapsed().as_secs_f64() * 1e3)
+        };
+        timings.gbuffer =
+            stage(&mut |enc| self.gbuffer.record(dev, enc, &self.mesh, camera, &targets))?;
+        let g = &targets.gbuffer;
+        let (dv, nv, ov) = (
+            g.depth.create_view(&Default::default()),
+            g.normal.create_view(&Default::default()),
+            vis.create_view(&Default::default()),
+        );
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        timings.ssro = stage(&mut |enc| {
+            self.ssro.record(
+                dev,
+                enc,
+                &SsroInputs {
+                    depth: &dv,
+                    normal: &nv,
+                    output: &ov,
+                },
+                constants,
+                &decode,
+            )
+        })?;
+        timings.composite = stage(&mut |enc| {
+            self.composite
+                .record(dev, enc, g, &vis, &color, camera, constants)
+        })?;
+        let rgba: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_texture(ctx, &color, 16)?);
+        Ok(Frame {
+            gbuffer: g.download(ctx)?,
+            visibility: read_visibility(ctx, &vis)?,
+            color: rgba
+                .into_iter()
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect(),
+            timings,
+        })
+    }
+}

@@ -1,0 +1,43 @@
+//! The WGSL sources, embedded from the top-level `shaders/` folder. WGSL has no
+//! `#include`, so the SSRO and composite modules are `common.wgsl` followed by the
+//! pass's file; the G-buffer raster needs none of the common functions.
+
+/// Conventions and per-pixel functions, mirroring `ssro_core`.
+pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
+/// The SSRO compute pass.
+pub const SSRO: &str = include_str!("../../../shaders/ssro.wgsl");
+/// The G-buffer raster pass.
+pub const GBUFFER: &str = include_str!("../../../shaders/gbuffer.wgsl");
+/// The composite compute pass.
+pub const COMPOSITE: &str = include_str!("../../../shaders/composite.wgsl");
+
+/// Every pass as `(name, full module source)`.
+pub fn modules() -> [(&'static str, String); 3] {
+    [
+        ("ssro", format!("{COMMON}\n{SSRO}")),
+        ("gbuffer", GBUFFER.to_owned()),
+        ("composite", format!("{COMMON}\n{COMPOSITE}")),
+    ]
+}
+
+/// The full module source of one pass.
+pub fn module(name: &str) -> String {
+    modules()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| s)
+        .unwrap_or_else(|| panic!("no shader module `{name}`"))
+}
+
+pub(crate) fn create(
+    device: &wgpu::Device,
+    name: &'static str,
+) -> crate::Result<wgpu::ShaderModule> {
+    let source = module(name);
+    crate::error::scoped(device, name, || {
+        device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(name),
+            source: wgpu::ShaderSource::Wgsl(source.into()),
+        })
+    })
+}

@@ -1,0 +1,332 @@
+//! The SSRO compute pass, embeddable in a user's own wgpu renderer.
+
+use bytemuck::{Pod, Zeroable};
+use glam::Mat3;
+use ssro_core::ssro::{Visibility, VisibilityMap};
+use ssro_core::{GBuffer, SsroConstants};
+use wgpu::util::DeviceExt;
+
+use crate::error::scoped;
+use crate::textures::{read_texture, texture, UploadedGBuffer};
+use crate::{GpuContext, GpuError, Result};
+
+/// How the depth texture given to [`SsroPass::record`] encodes depth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DepthInput {
+    /// Linear depth (distance along -Z) in the red channel of a float texture
+    /// (`R32Float`, `R16Float`, `Rgba32Float`, ...), `0.0` where there is no surface.
+    Linear,
+    /// A hardware depth buffer (`Depth32Float`, `Depth24Plus`, `Depth16Unorm`) written
+    /// with a wgpu-style perspective projection (depth in [0, 1]) with these clip planes.
+    /// `far = f32::INFINITY` for an infinite far plane. The cleared value (1.0, or 0.0
+    /// reversed) means no surface.
+    Hardware {
+        /// Near plane distance.
+        near: f32,
+        /// Far plane distance (may be infinite).
+        far: f32,
+        /// Reversed Z: near maps to 1, far to 0.
+        reversed: bool,
+    },
+}
+
+/// The space of the normals given to [`SsroPass::record`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NormalInput {
+    /// View-space normals in `xyz` of a float texture (`Rgba32Float`, `Rgba16Float`,
+    /// `Rgba8Snorm`, ...).
+    View,
+    /// World-space normals, rotated to view space by `view_from_world` (the rotation part
+    /// of your view matrix).
+    World {
+        /// World-to-view rotation.
+        view_from_world: Mat3,
+    },
+}
+
+/// GPU twin of the input decoding (`struct InputDecode` in `shaders/ssro.wgsl`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct InputDecode {
+    /// 0 linear depth, 1 hardware depth.
+    pub depth_mode: u32,
+    /// 1 for reversed Z.
+    pub reversed_z: u32,
+    /// Near plane.
+    pub near: f32,
+    /// Far plane, 0 for infinite.
+    pub far: f32,
+    /// 0 view-space normals, 1 world-space normals.
+    pub normal_space: u32,
+    /// 1 when normals are packed as `n * 0.5 + 0.5` (unorm formats).
+    pub normal_unorm: u32,
+    /// Padding.
+    pub _pad0: [u32; 2],
+    /// Columns of the world-to-view rotation, `w` unused.
+    pub view_from_world: [[f32; 4]; 3],
+    /// Padding to a 16-byte multiple.
+    pub _pad1: [f32; 4],
+}
+
+impl InputDecode {
+    /// Encodes the input description, rejecting impossible clip planes.
+    pub fn new(depth: DepthInput, normal: NormalInput, normal_unorm: bool) -> Result<Self> {
+        let (depth_mode, reversed_z, near, far) = match depth {
+            DepthInput::Linear => (0, 0, 0.0, 0.0),
+            DepthInput::Hardware {
+                near,
+                far,
+                reversed,
+            } => {
+                if !(near > 0.0 && far > near) {
+                    return Err(ssro_core::Error::param(
+                        "near/far",
+                        format!("need 0 < near < far, got {near} and {far}"),
+                    )
+                    .into());
+                }
+                (
+                    1,
+                    reversed as u32,
+                    near,
+                    if far.is_finite() { far } else { 0.0 },
+                )
+            }
+        };
+        let (normal_space, m) = match normal {
+            NormalInput::View => (0, Mat3::IDENTITY),
+            NormalInput::World { view_from_world } => (1, view_from_world),
+        };
+        let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
+        Ok(InputDecode {
+            depth_mode,
+            reversed_z,
+            near,
+            far,
+            normal_space,
+            normal_unorm: normal_unorm as u32,
+            _pad0: [0; 2],
+            view_from_world: [col(m.x_axis), col(m.y_axis), col(m.z_axis)],
+            _pad1: [0.0; 4],
+        })
+    }
+}
+
+/// The user's textures for one dispatch.
+pub struct SsroInputs<'a> {
+    /// Depth, as described by `depth` in [`SsroPass::record`]; bound as an unfilterable
+    /// float texture (depth formats included), read with `textureLoad`.
+    pub depth: &'a wgpu::TextureView,
+    /// Normals, as described by `normal`.
+    pub normal: &'a wgpu::TextureView,
+    /// Output: an `R32Float` texture with `STORAGE_BINDING` usage, the same size as the
+    /// inputs. Receives `Visibility::code() / 255`: 1.0 visible, 0.0 occluded, 128/255
+    /// no surface.
+    pub output: &'a wgpu::TextureView,
+}
+
+/// The SSRO compute pipeline, made once per device and reused for every frame and size.
+pub struct SsroPass {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+/// The storage format of the visibility output.
+pub const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+
+impl SsroPass {
+    /// Builds the pipeline on `device`.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let module = crate::shaders::create(device, "ssro")?;
+        let uniform = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let tex = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        scoped(device, "ssro pipeline", || {
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("ssro"),
+                entries: &[
+                    uniform(0),
+                    uniform(1),
+                    tex(2),
+                    tex(3),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 4,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::StorageTexture {
+                            access: wgpu::StorageTextureAccess::WriteOnly,
+                            format: VISIBILITY_FORMAT,
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("ssro"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("ssro"),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("ssro_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            SsroPass { pipeline, layout }
+        })
+    }
+
+    /// Records the SSRO dispatch into `encoder`. `constants` (from
+    /// [`SsroConstants::new`]) fixes the image size; the textures in `inputs` must have
+    /// that size. The per-dispatch uniforms live in buffers made for this call, so any
+    /// number of dispatches can be recorded before one submit.
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        inputs: &SsroInputs,
+        constants: &SsroConstants,
+        decode: &InputDecode,
+    ) -> Result<()> {
+        let bind_group = scoped(device, "ssro bind group", || {
+            let c = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("ssro constants"),
+                contents: bytemuck::bytes_of(constants),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let d = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("ssro input decode"),
+                contents: bytemuck::bytes_of(decode),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("ssro"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: c.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: d.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(inputs.depth),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(inputs.normal),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: wgpu::BindingResource::TextureView(inputs.output),
+                    },
+                ],
+            })
+        })?;
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ssro"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
+        Ok(())
+    }
+}
+
+/// Uploads a CPU G-buffer (see [`UploadedGBuffer::upload`]).
+pub fn upload_gbuffer(ctx: &GpuContext, g: &GBuffer) -> Result<UploadedGBuffer> {
+    UploadedGBuffer::upload(ctx, g)
+}
+
+/// Makes an `R32Float` visibility target of the given size.
+pub(crate) fn visibility_texture(ctx: &GpuContext, width: u32, height: u32) -> wgpu::Texture {
+    texture(
+        ctx,
+        "visibility",
+        width,
+        height,
+        VISIBILITY_FORMAT,
+        wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+    )
+}
+
+/// Reads an `R32Float` visibility texture back as Visibility codes.
+pub(crate) fn read_visibility(ctx: &GpuContext, tex: &wgpu::Texture) -> Result<VisibilityMap> {
+    let v: Vec<f32> = bytemuck::pod_collect_to_vec(&read_texture(ctx, tex, 4)?);
+    let data = v
+        .iter()
+        .map(|&x| {
+            let code = (x * 255.0).round() as u8;
+            Visibility::from_code(code)
+                .map(Visibility::code)
+                .ok_or_else(|| {
+                    GpuError::Readback(format!("visibility value {x} is no Visibility code"))
+                })
+        })
+        .collect::<Result<Vec<u8>>>()?;
+    let size = tex.size();
+    Ok(VisibilityMap {
+        width: size.width,
+        height: size.height,
+        data,
+    })
+}
+
+/// Runs the GPU SSRO pass on a CPU G-buffer and reads the visibility back: the same
+/// input the CPU backend's `ssro_pass` takes.
+pub fn ssro_on_gbuffer(
+    ctx: &GpuContext,
+    pass: &SsroPass,
+    g: &GBuffer,
+    constants: &SsroConstants,
+) -> Result<VisibilityMap> {
+    if (g.width, g.height) != (constants.width, constants.height) {
+        return Err(ssro_core::Error::SizeMismatch(format!(
+            "G-buffer is {}x{} but the SSRO constants describe {}x{}",
+            g.width, g.height, constants.width, constants.height
+        ))
+        .into());
+    }
+    let up = UploadedGBuffer::upload(ctx, g)?;
+    let out = visibility_texture(ctx, g.width, g.height);
+    let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    pass.record(
+        &ctx.device,
+        &mut enc,
+        &SsroInputs {
+            depth: &views[0],
+            normal: &views[1],
+            output: &views[2],
+        },
+        constants,
+        &InputDecode::new(DepthInput::Linear, NormalInput::View, false)?,
+    )?;
+    ctx.queue.submit([enc.finish()]);
+    read_visibility(ctx, &out)
+}

@@ -1,0 +1,349 @@
+//! The GPU SSRO pass on every input encoding it documents, against the CPU backend.
+
+use glam::Vec3;
+use ssro_core::{builtin, GBuffer, SsroConstants, SsroParams};
+use ssro_gpu::testing::context_or_skip;
+use ssro_gpu::{DepthInput, GpuContext, GpuError, InputDecode, NormalInput, SsroInputs, SsroPass};
+
+/// A CPU G-buffer of the knot, and SSRO constants for it.
+fn knot(w: u32, h: u32) -> (GBuffer, ssro_core::Camera, SsroConstants) {
+    let b = builtin::scene("knot").unwrap();
+    let mut cam = b.scene.default_camera(w, h).unwrap();
+    cam.near = 0.1;
+    let bvh = ssro_cpu::SceneBvh::build(&b.scene).unwrap();
+    let g = ssro_cpu::render_gbuffer(&bvh, &cam, None).unwrap();
+    let c = SsroConstants::new(
+        &SsroParams {
+            radius: b.radius,
+            step_px: 2.0,
+            ..Default::default()
+        },
+        &cam.projection(),
+    )
+    .unwrap();
+    (g, cam, c)
+}
+
+fn tex(
+    ctx: &GpuContext,
+    w: u32,
+    h: u32,
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: usage
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_DST
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+fn upload(ctx: &GpuContext, t: &wgpu::Texture, bytes: &[u8], bpp: u32) {
+    let s = t.size();
+    ctx.queue.write_texture(
+        t.as_image_copy(),
+        bytes,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(s.width * bpp),
+            rows_per_image: None,
+        },
+        s,
+    );
+}
+
+/// Runs the pass on raw textures and returns the Visibility codes.
+fn run(
+    ctx: &GpuContext,
+    pass: &SsroPass,
+    depth: &wgpu::Texture,
+    normal: &wgpu::Texture,
+    c: &SsroConstants,
+    decode: &InputDecode,
+) -> Result<Vec<u8>, GpuError> {
+    let out = tex(
+        ctx,
+        c.width,
+        c.height,
+        wgpu::TextureFormat::R32Float,
+        wgpu::TextureUsages::STORAGE_BINDING,
+    );
+    let v = [depth, normal, &out].map(|t| t.create_view(&Default::default()));
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    pass.record(
+        &ctx.device,
+        &mut enc,
+        &SsroInputs {
+            depth: &v[0],
+            normal: &v[1],
+            output: &v[2],
+        },
+        c,
+        decode,
+    )?;
+    ctx.queue.submit([enc.finish()]);
+    let raw: Vec<f32> = bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(ctx, &out, 4)?);
+    Ok(raw.iter().map(|x| (x * 255.0).round() as u8).collect())
+}
+
+fn mismatch(a: &[u8], b: &[u8]) -> f64 {
+    a.iter().zip(b).filter(|(x, y)| x != y).count() as f64 / a.len() as f64
+}
+
+fn f32_tex(ctx: &GpuContext, w: u32, h: u32, v: &[f32]) -> wgpu::Texture {
+    let t = tex(
+        ctx,
+        w,
+        h,
+        wgpu::TextureFormat::R32Float,
+        wgpu::TextureUsages::empty(),
+    );
+    upload(ctx, &t, bytemuck::cast_slice(v), 4);
+    t
+}
+
+fn vec4_tex(ctx: &GpuContext, w: u32, h: u32, v: impl Iterator<Item = [f32; 4]>) -> wgpu::Texture {
+    let data: Vec<[f32; 4]> = v.collect();
+    let t = tex(
+        ctx,
+        w,
+        h,
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::empty(),
+    );
+    upload(ctx, &t, bytemuck::cast_slice(&data), 16);
+    t
+}
+
+#[test]
+fn gpu_pass_matches_cpu_pass_on_the_same_gbuffer() {
+    let Some(ctx) = context_or_skip("gpu_pass_matches_cpu_pass_on_the_same_gbuffer") else {
+        return;
+    };
+    let (g, _, c) = knot(320, 240);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let gpu = ssro_gpu::ssro_on_gbuffer(&ctx, &pass, &g, &c).unwrap();
+    let cpu = ssro_cpu::ssro_pass(&g, &c).unwrap();
+    let m = mismatch(&gpu.data, &cpu.data);
+    assert!(cpu.counts().occluded > 1000);
+    assert!(m <= 1e-4, "mismatch {m}");
+}
+
+#[test]
+fn every_depth_and_normal_encoding_gives_the_linear_view_space_answer() {
+    let Some(ctx) =
+        context_or_skip("every_depth_and_normal_encoding_gives_the_linear_view_space_answer")
+    else {
+        return;
+    };
+    let (g, cam, c) = knot(320, 240);
+    let (w, h) = (g.width, g.height);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let view_normals = vec4_tex(&ctx, w, h, g.normal.iter().map(|n| [n.x, n.y, n.z, 0.0]));
+    let linear = f32_tex(&ctx, w, h, &g.depth);
+    let base = run(
+        &ctx,
+        &pass,
+        &linear,
+        &view_normals,
+        &c,
+        &InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap(),
+    )
+    .unwrap();
+    assert!(mismatch(&base, &ssro_cpu::ssro_pass(&g, &c).unwrap().data) <= 1e-4);
+
+    // Hardware depth values, encoded in f64 the way a wgpu perspective projection would.
+    let (near, far) = (cam.near as f64, cam.far as f64);
+    let encode = |z: f32, reversed: bool, infinite: bool| -> f32 {
+        if z <= 0.0 {
+            return if reversed { 0.0 } else { 1.0 };
+        }
+        let z = z as f64;
+        let d = match (reversed, infinite) {
+            (false, false) => far * (z - near) / (z * (far - near)),
+            (true, false) => near * (far - z) / (z * (far - near)),
+            (false, true) => 1.0 - near / z,
+            (true, true) => near / z,
+        };
+        d as f32
+    };
+    for (reversed, infinite) in [(false, false), (true, false), (false, true), (true, true)] {
+        let d: Vec<f32> = g
+            .depth
+            .iter()
+            .map(|&z| encode(z, reversed, infinite))
+            .collect();
+        let hw = f32_tex(&ctx, w, h, &d);
+        let decode = InputDecode::new(
+            DepthInput::Hardware {
+                near: cam.near,
+                far: if infinite { f32::INFINITY } else { cam.far },
+                reversed,
+            },
+            NormalInput::View,
+            false,
+        )
+        .unwrap();
+        let got = run(&ctx, &pass, &hw, &view_normals, &c, &decode).unwrap();
+        let m = mismatch(&got, &base);
+        // Standard Z keeps ~1e-4 relative depth precision at this range: a few pixels move.
+        assert!(
+            m < 5e-3,
+            "reversed {reversed} infinite {infinite}: mismatch {m}"
+        );
+        let empty = got.iter().filter(|&&v| v == 128).count();
+        assert_eq!(
+            empty,
+            base.iter().filter(|&&v| v == 128).count(),
+            "no-surface pixels decoded"
+        );
+    }
+
+    // World-space normals rotated back by the view matrix.
+    let to_world = cam.view_to_world_rotation();
+    let world = vec4_tex(
+        &ctx,
+        w,
+        h,
+        g.normal
+            .iter()
+            .map(|n| (to_world * *n).extend(0.0).to_array()),
+    );
+    let decode = InputDecode::new(
+        DepthInput::Linear,
+        NormalInput::World {
+            view_from_world: to_world.transpose(),
+        },
+        false,
+    )
+    .unwrap();
+    let m = mismatch(
+        &run(&ctx, &pass, &linear, &world, &c, &decode).unwrap(),
+        &base,
+    );
+    assert!(m < 1e-3, "world normals: mismatch {m}");
+
+    // Normals packed in [0, 1].
+    let packed = vec4_tex(
+        &ctx,
+        w,
+        h,
+        g.normal
+            .iter()
+            .map(|n| (*n * 0.5 + Vec3::splat(0.5)).extend(0.0).to_array()),
+    );
+    let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, true).unwrap();
+    let m = mismatch(
+        &run(&ctx, &pass, &linear, &packed, &c, &decode).unwrap(),
+        &base,
+    );
+    assert!(m < 1e-3, "unorm normals: mismatch {m}");
+}
+
+#[test]
+fn a_real_depth32float_buffer_can_be_the_depth_input() {
+    let Some(ctx) = context_or_skip("a_real_depth32float_buffer_can_be_the_depth_input") else {
+        return;
+    };
+    let b = builtin::scene("knot").unwrap();
+    let mut cam = b.scene.default_camera(320, 240).unwrap();
+    cam.near = 0.1;
+    let c = SsroConstants::new(
+        &SsroParams {
+            radius: b.radius,
+            step_px: 2.0,
+            ..Default::default()
+        },
+        &cam.projection(),
+    )
+    .unwrap();
+    let mesh = ssro_gpu::GpuMesh::new(&ctx, &b.scene).unwrap();
+    let gp = ssro_gpu::GBufferPass::new(&ctx.device).unwrap();
+    let targets = ssro_gpu::GBufferTargets::new(&ctx, 320, 240);
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets)
+        .unwrap();
+    ctx.queue.submit([enc.finish()]);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let g = &targets.gbuffer;
+    let linear = run(
+        &ctx,
+        &pass,
+        &g.depth,
+        &g.normal,
+        &c,
+        &InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap(),
+    )
+    .unwrap();
+    let decode = InputDecode::new(
+        DepthInput::Hardware {
+            near: cam.near,
+            far: cam.far,
+            reversed: false,
+        },
+        NormalInput::View,
+        false,
+    )
+    .unwrap();
+    let hw = run(&ctx, &pass, &targets.zbuffer, &g.normal, &c, &decode).unwrap();
+    let m = mismatch(&hw, &linear);
+    assert!(linear.iter().filter(|&&v| v == 0).count() > 1000);
+    assert!(m < 5e-3, "mismatch {m}");
+}
+
+#[test]
+fn a_wrong_output_format_is_an_error_not_a_panic() {
+    let Some(ctx) = context_or_skip("a_wrong_output_format_is_an_error_not_a_panic") else {
+        return;
+    };
+    let (g, _, c) = knot(64, 48);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let depth = f32_tex(&ctx, 64, 48, &g.depth);
+    let bad_out = tex(
+        &ctx,
+        64,
+        48,
+        wgpu::TextureFormat::Rgba8Unorm,
+        wgpu::TextureUsages::STORAGE_BINDING,
+    );
+    let v = [&depth, &bad_out].map(|t| t.create_view(&Default::default()));
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    let r = pass.record(
+        &ctx.device,
+        &mut enc,
+        &SsroInputs {
+            depth: &v[0],
+            normal: &v[0],
+            output: &v[1],
+        },
+        &c,
+        &InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap(),
+    );
+    assert!(
+        matches!(r, Err(GpuError::Validation { .. })),
+        "{:?}",
+        r.err()
+    );
+    assert!(InputDecode::new(
+        DepthInput::Hardware {
+            near: 0.0,
+            far: 1.0,
+            reversed: false
+        },
+        NormalInput::View,
+        false
+    )
+    .is_err());
+}

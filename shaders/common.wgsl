@@ -1,0 +1,230 @@
+// common.wgsl: the conventions and per-pixel functions of ssro, mirroring
+// crates/ssro-core/src/{ssro,envmap,shading}.rs function for function, name for name.
+// Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
+// (linear depth, NO_SURFACE where empty), which `visibility` reads.
+
+// Same fields, order and layout as ssro_core::params::SsroConstants (64 bytes).
+struct SsroConstants {
+    width: u32,
+    height: u32,
+    tx: f32,
+    ty: f32,
+    step_px: f32,
+    max_samples: u32,
+    radius: f32,
+    cos_bias: f32,
+    sin_bias: f32,
+    jitter: u32,
+    seed: u32,
+    _pad0: u32,
+    dark: vec4<f32>,
+}
+
+// ssro_core::camera::Projection
+struct Projection {
+    width: u32,
+    height: u32,
+    tx: f32,
+    ty: f32,
+}
+
+const NO_SURFACE: f32 = 0.0;
+const MIN_MARCH_DIR: f32 = 1e-5;
+// ssro_core::ssro::Visibility codes.
+const VIS_OCCLUDED: u32 = 0u;
+const VIS_NO_SURFACE: u32 = 128u;
+const VIS_VISIBLE: u32 = 255u;
+// ssro_core::ssro::Threshold, as the x of blocking_threshold's result.
+const THRESHOLD_OCCLUDED: f32 = 0.0;
+const THRESHOLD_VISIBLE: f32 = 1.0;
+const THRESHOLD_TEST: f32 = 2.0;
+const PI: f32 = 3.14159265358979;
+
+// SsroConstants::projection
+fn constants_projection(c: SsroConstants) -> Projection {
+    return Projection(c.width, c.height, c.tx, c.ty);
+}
+
+// Projection::focal_px
+fn focal_px(proj: Projection) -> f32 {
+    return f32(proj.height) / (2.0 * proj.ty);
+}
+
+fn pixel_center_ndc(x: u32, y: u32, proj: Projection) -> vec2<f32> {
+    let u = 2.0 * (f32(x) + 0.5) / f32(proj.width) - 1.0;
+    let v = 1.0 - 2.0 * (f32(y) + 0.5) / f32(proj.height);
+    return vec2<f32>(u, v);
+}
+
+fn reconstruct(x: u32, y: u32, z: f32, proj: Projection) -> vec3<f32> {
+    let uv = pixel_center_ndc(x, y, proj);
+    return vec3<f32>(uv.x * proj.tx * z, uv.y * proj.ty * z, -z);
+}
+
+fn project(p: vec3<f32>, proj: Projection) -> vec2<f32> {
+    let z = -p.z;
+    let u = p.x / (z * proj.tx);
+    let v = p.y / (z * proj.ty);
+    return vec2<f32>((u + 1.0) * 0.5 * f32(proj.width), (1.0 - v) * 0.5 * f32(proj.height));
+}
+
+// The two rows of the projection's Jacobian, in pixels per view-space unit.
+fn projection_jacobian(p: vec3<f32>, proj: Projection) -> array<vec3<f32>, 2> {
+    let z = -p.z;
+    let s = focal_px(proj) / z;
+    return array<vec3<f32>, 2>(vec3<f32>(s, 0.0, s * p.x / z), vec3<f32>(0.0, -s, -s * p.y / z));
+}
+
+fn reflection_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    let v = normalize(-p);
+    return 2.0 * dot(n, v) * n - v;
+}
+
+// Option<Vec2> as vec3: xy the unit direction, z = 1 when it exists, 0 for None.
+fn march_direction(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+    let z = -p.z;
+    let d = vec2<f32>(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z));
+    let len = length(d);
+    if (len < MIN_MARCH_DIR) {
+        return vec3<f32>(0.0, 0.0, 0.0);
+    }
+    return vec3<f32>(d / len, 1.0);
+}
+
+// Threshold as vec2: x the kind (THRESHOLD_*), y = cos_t for THRESHOLD_TEST.
+fn blocking_threshold(cos_a: f32, c: SsroConstants) -> vec2<f32> {
+    // Written so that NaN falls into the first branch.
+    if (!(cos_a > 0.0)) {
+        return vec2<f32>(THRESHOLD_OCCLUDED, 0.0);
+    }
+    if (cos_a >= c.cos_bias) {
+        return vec2<f32>(THRESHOLD_VISIBLE, 0.0);
+    }
+    let sin_a = sqrt(max(1.0 - cos_a * cos_a, 0.0));
+    return vec2<f32>(THRESHOLD_TEST, cos_a * c.cos_bias + sin_a * c.sin_bias);
+}
+
+fn is_blocked(n: vec3<f32>, w: vec3<f32>, cos_t: f32, radius: f32) -> bool {
+    let len = length(w);
+    return len <= radius && dot(n, w) > cos_t * len;
+}
+
+fn pcg_hash(input: u32) -> u32 {
+    let state = input * 747796405u + 2891336453u;
+    let word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+fn start_offset(x: u32, y: u32, c: SsroConstants) -> f32 {
+    if (c.jitter == 0u) {
+        return 1.0;
+    }
+    let h = pcg_hash(x + pcg_hash(y + pcg_hash(c.seed)));
+    return f32((h >> 8u) + 1u) * (1.0 / 16777216.0);
+}
+
+// ssro_core::ssro::visibility: the Visibility code of pixel (x, y).
+fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
+    let w = c.width;
+    let h = c.height;
+    let z = load_depth(x, y);
+    if (!(z > NO_SURFACE)) {
+        return VIS_NO_SURFACE;
+    }
+    let proj = constants_projection(c);
+    let p = reconstruct(x, y, z, proj);
+    let n = normalize(normal);
+    let cos_a = dot(n, normalize(-p));
+    let threshold = blocking_threshold(cos_a, c);
+    if (threshold.x == THRESHOLD_OCCLUDED) {
+        return VIS_OCCLUDED;
+    }
+    if (threshold.x == THRESHOLD_VISIBLE) {
+        return VIS_VISIBLE;
+    }
+    let cos_t = threshold.y;
+    let dir = march_direction(p, n);
+    if (dir.z == 0.0) {
+        return VIS_VISIBLE;
+    }
+    let d = dir.xy;
+    let s = vec2<f32>(f32(x) + 0.5, f32(y) + 0.5);
+    let j = start_offset(x, y, c);
+    for (var i = 0u; i < c.max_samples; i++) {
+        let q = s + (f32(i) + j) * c.step_px * d;
+        let t = floor(q);
+        if (t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h)) {
+            break;
+        }
+        let tx = u32(t.x);
+        let ty = u32(t.y);
+        if (tx == x && ty == y) {
+            continue;
+        }
+        let zi = load_depth(tx, ty);
+        if (!(zi > NO_SURFACE)) {
+            continue;
+        }
+        let pi = reconstruct(tx, ty, zi, proj);
+        if (is_blocked(n, pi - p, cos_t, c.radius)) {
+            return VIS_OCCLUDED;
+        }
+    }
+    return VIS_VISIBLE;
+}
+
+// ---- ssro_core::envmap --------------------------------------------------------------
+
+fn env_uv(dir: vec3<f32>) -> vec2<f32> {
+    let u = 0.5 + atan2(dir.x, -dir.z) * (0.5 / PI);
+    let v = acos(clamp(dir.y, -1.0, 1.0)) * (1.0 / PI);
+    return vec2<f32>(u, v);
+}
+
+fn sh9_basis(d: vec3<f32>) -> array<f32, 9> {
+    return array<f32, 9>(
+        0.282095,
+        0.488603 * d.y,
+        0.488603 * d.z,
+        0.488603 * d.x,
+        1.092548 * d.x * d.y,
+        1.092548 * d.y * d.z,
+        0.315392 * (3.0 * d.z * d.z - 1.0),
+        1.092548 * d.x * d.z,
+        0.546274 * (d.x * d.x - d.y * d.y),
+    );
+}
+
+// Sh9::irradiance
+fn sh_irradiance(coeffs: array<vec4<f32>, 9>, n: vec3<f32>) -> vec3<f32> {
+    let b = sh9_basis(n);
+    var e = vec3<f32>(0.0);
+    for (var i = 0u; i < 9u; i++) {
+        e += coeffs[i].xyz * b[i];
+    }
+    return max(e, vec3<f32>(0.0));
+}
+
+// ---- ssro_core::shading -------------------------------------------------------------
+
+fn fresnel_schlick(f0: vec3<f32>, cos_theta: f32) -> vec3<f32> {
+    let m = pow(1.0 - clamp(cos_theta, 0.0, 1.0), 5.0);
+    return f0 + (vec3<f32>(1.0) - f0) * m;
+}
+
+fn shade_surface(
+    albedo: vec3<f32>,
+    f0: vec3<f32>,
+    cos_nv: f32,
+    irradiance: vec3<f32>,
+    reflected: vec3<f32>,
+    visible: bool,
+    dark: vec3<f32>,
+) -> vec3<f32> {
+    let f = fresnel_schlick(f0, cos_nv);
+    var specular = dark;
+    if (visible) {
+        specular = reflected;
+    }
+    return (vec3<f32>(1.0) - f) * albedo * irradiance + f * specular;
+}

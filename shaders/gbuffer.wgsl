@@ -1,0 +1,57 @@
+// gbuffer.wgsl: the G-buffer raster pass (a module of its own).
+//
+// Writes linear depth (R32Float, 0 where empty), the view-space unit normal
+// (Rgba32Float; reversed on back faces of double-sided materials, as glTF specifies) and
+// the material index (R32Uint). Rasterization samples pixel centres; nothing is culled.
+
+struct GBufferUniform {
+    view: mat4x4<f32>,
+    clip_from_view: mat4x4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> u: GBufferUniform;
+// One flag per material: 1 when double-sided.
+@group(0) @binding(1) var<storage, read> double_sided: array<u32>;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) material: u32,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) view_pos: vec3<f32>,
+    @location(1) view_normal: vec3<f32>,
+    @location(2) @interpolate(flat) material: u32,
+}
+
+struct GBufferOut {
+    @location(0) depth: vec4<f32>,
+    @location(1) normal: vec4<f32>,
+    @location(2) material: vec4<u32>,
+}
+
+@vertex
+fn gbuffer_vs(v: VertexIn) -> VertexOut {
+    var out: VertexOut;
+    let p = u.view * vec4<f32>(v.position, 1.0);
+    out.view_pos = p.xyz;
+    out.view_normal = (u.view * vec4<f32>(v.normal, 0.0)).xyz;
+    out.clip = u.clip_from_view * p;
+    out.material = v.material;
+    return out;
+}
+
+@fragment
+fn gbuffer_fs(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
+    var out: GBufferOut;
+    var n = normalize(v.view_normal);
+    if (!front && double_sided[v.material] != 0u) {
+        n = -n;
+    }
+    out.depth = vec4<f32>(-v.view_pos.z, 0.0, 0.0, 0.0);
+    out.normal = vec4<f32>(n, 0.0);
+    out.material = vec4<u32>(v.material, 0u, 0u, 0u);
+    return out;
+}
