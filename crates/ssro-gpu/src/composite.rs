@@ -28,6 +28,16 @@ struct CompositeUniform {
     _pad: [u32; 2],
 }
 
+/// The textures one composite reads and writes.
+pub struct CompositeInputs<'a> {
+    /// Linear depth, view-space normal and material.
+    pub gbuffer: &'a UploadedGBuffer,
+    /// An `R32Float` visibility texture from [`crate::SsroPass`].
+    pub visibility: &'a wgpu::Texture,
+    /// `Rgba32Float` storage texture for the linear RGB result.
+    pub output: &'a wgpu::Texture,
+}
+
 /// The composite compute pipeline, with the environment map and materials it shades with.
 pub struct CompositePass {
     pipeline: wgpu::ComputePipeline,
@@ -144,18 +154,20 @@ impl CompositePass {
         })
     }
 
-    /// Records the composite of `gbuffer` and `visibility` (an `R32Float` visibility
-    /// texture from [`crate::SsroPass`]) into `output` (`Rgba32Float`, storage).
+    /// Records the composite of `io.gbuffer` and `io.visibility` into `io.output`.
     pub fn record(
         &self,
         device: &wgpu::Device,
         encoder: &mut wgpu::CommandEncoder,
-        gbuffer: &UploadedGBuffer,
-        visibility: &wgpu::Texture,
-        output: &wgpu::Texture,
+        io: &CompositeInputs,
         camera: &Camera,
         constants: &SsroConstants,
     ) -> Result<()> {
+        let CompositeInputs {
+            gbuffer,
+            visibility,
+            output,
+        } = io;
         let r = camera.view_to_world_rotation();
         let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
         let uniform = CompositeUniform {

@@ -26,7 +26,7 @@ mod ssro;
 pub mod testing;
 mod textures;
 
-pub use composite::CompositePass;
+pub use composite::{CompositeInputs, CompositePass};
 pub use context::GpuContext;
 pub use error::{GpuError, Result};
 pub use gbuffer::{GBufferPass, GBufferTargets, GpuMesh};
