@@ -117,10 +117,13 @@ impl Renderer {
                 &decode,
             )
         })?;
-        timings.composite = stage(&mut |enc| {
-            self.composite
-                .record(dev, enc, g, &vis, &color, camera, constants)
-        })?;
+        let io = CompositeInputs {
+            gbuffer: g,
+            visibility: &vis,
+            output: &color,
+        };
+        timings.composite =
+            stage(&mut |enc| self.composite.record(dev, enc, &io, camera, constants))?;
         let rgba: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_texture(ctx, &color, 16)?);
         Ok(Frame {
             gbuffer: g.download(ctx)?,
