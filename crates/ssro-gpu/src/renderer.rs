@@ -9,8 +9,8 @@ use ssro_core::{Camera, EnvMap, GBuffer, Scene, SsroConstants};
 use crate::ssro::{read_visibility, visibility_texture};
 use crate::textures::{read_texture, texture};
 use crate::{
-    CompositePass, DepthInput, GBufferPass, GBufferTargets, GpuContext, GpuMesh, InputDecode,
-    NormalInput, Result, SsroInputs, SsroPass,
+    CompositeInputs, CompositePass, DepthInput, GBufferPass, GBufferTargets, GpuContext, GpuMesh,
+    InputDecode, NormalInput, Result, SsroInputs, SsroPass,
 };
 
 /// Wall times of one frame's stages in milliseconds, each fenced (submit and wait).
