@@ -201,15 +201,23 @@ impl OutDir {
         })
     }
 
-    /// Calls `write` with a temporary path, then renames it to `name`.
+    /// Calls `write` with a temporary path, then renames it to `name` (which may name a
+    /// subdirectory).
     pub fn write(&self, name: &str, write: impl FnOnce(&Path) -> Result<()>) -> Result<PathBuf> {
         let final_path = self.dir.join(name);
-        let ext = Path::new(name)
+        let parent = final_path.parent().unwrap_or(&self.dir).to_owned();
+        std::fs::create_dir_all(&parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+        let file = final_path
+            .file_name()
+            .and_then(|f| f.to_str())
+            .unwrap_or("out");
+        let ext = Path::new(file)
             .extension()
             .and_then(|e| e.to_str())
             .unwrap_or("tmp");
         // Keep the extension last: the image encoders pick the format from it.
-        let tmp = self.dir.join(format!(".{name}.partial.{ext}"));
+        let tmp = parent.join(format!(".{file}.partial.{ext}"));
         let r = write(&tmp).and_then(|()| {
             std::fs::rename(&tmp, &final_path)
                 .with_context(|| format!("renaming into {}", final_path.display()))

@@ -1,8 +1,12 @@
 //! `cargo xtask`: the one binary that runs ssro (matklad's xtask pattern).
 //!
 //! - `render`: render a scene with a backend and write its images and numbers.
+//! - `compare`: both backends and the ray-traced reference on one scene, with diffs.
+//! - `conformance`: run the conformance suite and print its metrics per scene and backend.
 
 mod common;
+mod compare;
+mod conformance;
 mod render;
 
 use clap::{Parser, Subcommand};
@@ -22,6 +26,10 @@ struct Cli {
 enum Command {
     /// Render a scene (default: builtin:nave) and write color, visibility, G-buffer and render.json.
     Render(render::RenderArgs),
+    /// Render with both backends and the reference; write diffs and metrics.json.
+    Compare(compare::CompareArgs),
+    /// Run the conformance suite and print its table of metrics.
+    Conformance(conformance::ConformanceArgs),
 }
 
 fn main() {
@@ -32,6 +40,8 @@ fn main() {
     }
     let result = match cli.command.expect("set above") {
         Command::Render(args) => render::run(&args),
+        Command::Compare(args) => compare::run(&args),
+        Command::Conformance(args) => conformance::run(&args),
     };
     if let Err(e) = result {
         // One clear line, then a non-zero exit.

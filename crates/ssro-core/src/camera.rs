@@ -114,13 +114,24 @@ impl Camera {
         Projection::new(self.width, self.height, self.fov_y_deg)
     }
 
-    /// An OpenGL/wgpu-style perspective matrix with depth in [0, 1] (wgpu's clip space).
+    /// A wgpu-style perspective matrix with depth in [0, 1]: near maps to 0, far to 1.
     pub fn clip_from_view(&self) -> Mat4 {
         glam::camera::rh::proj::directx::perspective(
             self.fov_y_deg.to_radians(),
             self.width as f32 / self.height as f32,
             self.near,
             self.far,
+        )
+    }
+
+    /// The same projection with reversed Z (near maps to 1, far to 0), which with a float
+    /// depth buffer keeps nearly constant relative depth precision at every distance.
+    pub fn clip_from_view_reversed_z(&self) -> Mat4 {
+        glam::camera::rh::proj::directx::perspective(
+            self.fov_y_deg.to_radians(),
+            self.width as f32 / self.height as f32,
+            self.far,
+            self.near,
         )
     }
 }

@@ -324,3 +324,86 @@ impl VisibilityMap {
         Ok(a)
     }
 }
+
+/// How close pixel `(x, y)`'s verdict is to flipping under float rounding: the smallest
+/// distances to a decision boundary met along its march (the same march as
+/// [`visibility`], stopping where it stops). Two backends that evaluate the same
+/// formulas with different rounding can only disagree on pixels where one of these is tiny.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Criticality {
+    /// Smallest cosine distance to a threshold: `|cos_a|`, `|cos_a - cos_bias|`, and
+    /// [`blocked_margin`] of every sample tested.
+    pub cosine: f32,
+    /// Smallest distance in pixels from a sample position to a texel edge (where
+    /// `floor` may round the other way), and of the march direction's length to
+    /// [`MIN_MARCH_DIR`].
+    pub texel: f32,
+    /// Smallest relative distance `| |w| - R | / R` of a sample to the radius.
+    pub radius: f32,
+}
+
+impl Criticality {
+    /// Whether any distance is below the given margins.
+    pub fn within(&self, cosine: f32, texel: f32, radius: f32) -> bool {
+        self.cosine < cosine || self.texel < texel || self.radius < radius
+    }
+}
+
+/// [`Criticality`] of pixel `(x, y)`, following [`visibility`] step by step.
+pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Criticality {
+    let mut k = Criticality {
+        cosine: f32::MAX,
+        texel: f32::MAX,
+        radius: f32::MAX,
+    };
+    let (w, h) = (c.width, c.height);
+    let z = depth[(y * w + x) as usize];
+    if !(z > NO_SURFACE) {
+        return k;
+    }
+    let proj = c.projection();
+    let p = reconstruct(x, y, z, &proj);
+    let n = normal.normalize();
+    let cos_a = n.dot((-p).normalize());
+    k.cosine = cos_a.abs().min((cos_a - c.cos_bias).abs());
+    let cos_t = match blocking_threshold(cos_a, c) {
+        Threshold::Test(t) => t,
+        _ => return k,
+    };
+    let zz = -p.z;
+    let raw = Vec2::new(n.x + n.z * p.x / zz, -(n.y + n.z * p.y / zz));
+    k.texel = (raw.length() - MIN_MARCH_DIR).abs();
+    let Some(d) = march_direction(p, n) else {
+        return k;
+    };
+    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let j = start_offset(x, y, c);
+    for i in 0..c.max_samples {
+        let q = s + (i as f32 + j) * c.step_px * d;
+        let edge = (q - q.round()).abs().min_element();
+        k.texel = k.texel.min(edge);
+        let t = q.floor();
+        if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
+            break;
+        }
+        let (tx, ty) = (t.x as u32, t.y as u32);
+        if tx == x && ty == y {
+            continue;
+        }
+        let zi = depth[(ty * w + tx) as usize];
+        if !(zi > NO_SURFACE) {
+            continue;
+        }
+        let wv = reconstruct(tx, ty, zi, &proj) - p;
+        if c.radius < f32::MAX {
+            k.radius = k.radius.min((wv.length() - c.radius).abs() / c.radius);
+        }
+        if wv.length() <= c.radius {
+            k.cosine = k.cosine.min(blocked_margin(n, wv, cos_t).abs());
+        }
+        if is_blocked(n, wv, cos_t, c.radius) {
+            break;
+        }
+    }
+    k
+}

@@ -75,7 +75,8 @@ struct GBufferUniform {
 pub struct GBufferTargets {
     /// Linear depth, normal and material.
     pub gbuffer: UploadedGBuffer,
-    /// `Depth32Float` z-buffer (standard Z, cleared to 1).
+    /// `Depth32Float` z-buffer with reversed Z (near = 1, far = 0, cleared to 0): a
+    /// float depth buffer keeps its precision at every distance only this way round.
     pub zbuffer: wgpu::Texture,
 }
 
@@ -171,7 +172,7 @@ impl GBufferPass {
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: wgpu::TextureFormat::Depth32Float,
                     depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
                     stencil: Default::default(),
                     bias: Default::default(),
                 }),
@@ -205,7 +206,7 @@ impl GBufferPass {
         camera.validate()?;
         let uniform = GBufferUniform {
             view: camera.view().to_cols_array_2d(),
-            clip_from_view: camera.clip_from_view().to_cols_array_2d(),
+            clip_from_view: camera.clip_from_view_reversed_z().to_cols_array_2d(),
         };
         let g = &targets.gbuffer;
         let views = [&g.depth, &g.normal, &g.material, &targets.zbuffer]
@@ -258,7 +259,7 @@ impl GBufferPass {
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &views[3],
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
+                    load: wgpu::LoadOp::Clear(0.0),
                     store: wgpu::StoreOp::Store,
                 }),
                 stencil_ops: None,

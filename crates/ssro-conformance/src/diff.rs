@@ -1,0 +1,164 @@
+//! The image differ: a per-channel tolerance and a budget of differing pixels. On failure
+//! it writes `expected.png | difference.png | actual.png` and `report.json` under
+//! `target/conformance/failures/<name>/` and names them in its error.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use image::{Rgb, RgbImage};
+use serde::Serialize;
+
+/// How strict a comparison is.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct DiffOptions {
+    /// Largest per-channel difference (0..=255) that still counts as equal.
+    pub tolerance: u8,
+    /// Largest fraction of pixels allowed to differ by more than `tolerance`.
+    pub budget: f64,
+}
+
+/// The outcome of one comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct DiffReport {
+    /// What was compared.
+    pub name: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// The options used.
+    pub options: DiffOptions,
+    /// Pixels differing by more than the tolerance in any channel.
+    pub differing: u64,
+    /// `differing / pixels`.
+    pub fraction: f64,
+    /// Largest per-channel difference anywhere.
+    pub max_channel_diff: u8,
+    /// `fraction <= budget`.
+    pub passed: bool,
+}
+
+/// Compares two images of the same size.
+pub fn diff(
+    name: &str,
+    expected: &RgbImage,
+    actual: &RgbImage,
+    options: DiffOptions,
+) -> Result<DiffReport> {
+    if expected.dimensions() != actual.dimensions() {
+        bail!(
+            "{name}: sizes differ: expected {:?}, actual {:?}",
+            expected.dimensions(),
+            actual.dimensions()
+        );
+    }
+    let (mut differing, mut max) = (0u64, 0u8);
+    for (e, a) in expected.pixels().zip(actual.pixels()) {
+        let d = channel_diff(e, a);
+        max = max.max(d);
+        differing += (d > options.tolerance) as u64;
+    }
+    let n = expected.width() as u64 * expected.height() as u64;
+    let fraction = differing as f64 / n.max(1) as f64;
+    Ok(DiffReport {
+        name: name.to_owned(),
+        width: expected.width(),
+        height: expected.height(),
+        options,
+        differing,
+        fraction,
+        max_channel_diff: max,
+        passed: fraction <= options.budget,
+    })
+}
+
+fn channel_diff(e: &Rgb<u8>, a: &Rgb<u8>) -> u8 {
+    e.0.iter()
+        .zip(a.0)
+        .map(|(x, y)| x.abs_diff(y))
+        .max()
+        .unwrap_or(0)
+}
+
+/// A heat map a person can read: black where equal, dim blue within the tolerance, and
+/// from orange to white by size beyond it (scaled so that a one-level difference shows).
+pub fn heatmap(expected: &RgbImage, actual: &RgbImage, tolerance: u8) -> RgbImage {
+    RgbImage::from_fn(expected.width(), expected.height(), |x, y| {
+        let d = channel_diff(expected.get_pixel(x, y), actual.get_pixel(x, y));
+        if d == 0 {
+            Rgb([0, 0, 0])
+        } else if d <= tolerance {
+            Rgb([20, 40, 110])
+        } else {
+            let t = (d as f32 / 64.0).min(1.0);
+            Rgb([255, (120.0 + 135.0 * t) as u8, (255.0 * t * t) as u8])
+        }
+    })
+}
+
+/// Where the suite writes its images: `$CARGO_TARGET_DIR` or the workspace's `target/`,
+/// then `conformance/`.
+pub fn output_dir() -> PathBuf {
+    let target = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target"));
+    target.join("conformance")
+}
+
+/// Writes a PNG whole or not at all (temporary name, then rename).
+pub fn save_png(img: &RgbImage, path: &std::path::Path) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension("partial.png");
+    img.save_with_format(&tmp, image::ImageFormat::Png)?;
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}
+
+/// Compares and, on failure, writes expected | difference | actual and the report, and
+/// returns an error naming those files.
+pub fn check(
+    name: &str,
+    expected: &RgbImage,
+    actual: &RgbImage,
+    options: DiffOptions,
+) -> Result<DiffReport> {
+    let report = diff(name, expected, actual, options)?;
+    if report.passed {
+        return Ok(report);
+    }
+    let dir = output_dir().join("failures").join(name);
+    save_png(expected, &dir.join("expected.png"))?;
+    save_png(
+        &heatmap(expected, actual, options.tolerance),
+        &dir.join("difference.png"),
+    )?;
+    save_png(actual, &dir.join("actual.png"))?;
+    std::fs::write(
+        dir.join("report.json"),
+        serde_json::to_string_pretty(&report)? + "\n",
+    )?;
+    let msg = format!(
+        "{name}: {} pixels ({:.4}%) differ by more than {} (budget {:.4}%), max difference {}.\n  expected:   {}\n  difference: {}\n  actual:     {}\n  report:     {}",
+        report.differing,
+        100.0 * report.fraction,
+        options.tolerance,
+        100.0 * options.budget,
+        report.max_channel_diff,
+        dir.join("expected.png").display(),
+        dir.join("difference.png").display(),
+        dir.join("actual.png").display(),
+        dir.join("report.json").display(),
+    );
+    eprintln!("{msg}");
+    bail!(msg)
+}
+
+/// A visibility map (or any grey image) as RGB for the differ.
+pub fn grey_to_rgb(width: u32, height: u32, grey: &[u8]) -> RgbImage {
+    RgbImage::from_fn(width, height, |x, y| {
+        let g = grey[(y * width + x) as usize];
+        Rgb([g, g, g])
+    })
+}

@@ -1,0 +1,207 @@
+//! The conformance suite: every case, every test kind, one test per backend.
+//!
+//! - `spec`: the backend's SSRO pass on the gold G-buffer against the core functions
+//!   evaluated serially. Mismatches must each be within float margin of flipping
+//!   (`ssro_core::ssro::Criticality`), and at most 0.01% of pixels.
+//! - `reference`: the backend's own frame against the ray-traced reference; printed, and
+//!   no worse than `testdata/conformance-baseline.json`.
+//! - `frame` (GPU only; the CPU is the gold standard): the GPU's own G-buffer, visibility
+//!   and colour against the CPU's.
+
+use ssro_conformance::diff::{check, grey_to_rgb, DiffOptions};
+use ssro_conformance::run::{self, Backend};
+use ssro_conformance::{cases, conformance_test};
+
+/// The case, or `None` with a message when its shared data is missing.
+fn case(name: &str) -> Option<ssro_conformance::Case> {
+    let c = cases::case(name).expect("known case");
+    if !c.scene.starts_with("builtin:") && ssro_core::shared_testdata_dir().is_none() {
+        eprintln!("SKIPPED {name}: shared test data not found (set SSRO_TESTDATA)");
+        return None;
+    }
+    Some(c)
+}
+
+fn tag(b: Backend) -> &'static str {
+    match b {
+        Backend::Cpu => "cpu",
+        Backend::Gpu => "gpu",
+    }
+}
+
+fn check_spec(backend: Backend, name: &str) {
+    let Some(c) = case(name) else { return };
+    let gold = run::gold(&c).unwrap();
+    let spec = run::spec(&gold.gbuffer, &gold.constants);
+    let Some(got) = run::ssro_with(backend, &gold.gbuffer, &gold.constants).unwrap() else {
+        return;
+    };
+    let m = run::mismatches(&spec, &got, &gold.gbuffer, &gold.constants);
+    eprintln!(
+        "{name}/{}: {} of {} pixels differ from the spec ({:.5}%), {} unexplained",
+        tag(backend),
+        m.count,
+        spec.data.len(),
+        100.0 * m.fraction,
+        m.unexplained.len()
+    );
+    run::record_metric(
+        name,
+        backend,
+        "spec",
+        &serde_json::json!({ "mismatch": m.fraction, "unexplained": m.unexplained.len() }),
+    );
+    let (w, h) = (spec.width, spec.height);
+    let report = check(
+        &format!("{name}-spec-{}", tag(backend)),
+        &grey_to_rgb(w, h, &spec.data),
+        &grey_to_rgb(w, h, &got.data),
+        DiffOptions {
+            tolerance: 0,
+            budget: 1e-4,
+        },
+    );
+    assert!(
+        m.unexplained.is_empty(),
+        "mismatches beyond float margin at {:?}",
+        &m.unexplained[..m.unexplained.len().min(10)]
+    );
+    report.unwrap();
+}
+
+fn check_reference(backend: Backend, name: &str) {
+    let Some(c) = case(name) else { return };
+    let gold = run::gold(&c).unwrap();
+    let vis = match backend {
+        Backend::Cpu => &gold.visibility,
+        Backend::Gpu => match run::gpu_frame(&c).unwrap() {
+            Some(f) => &f.visibility,
+            None => return,
+        },
+    };
+    let acc = run::accuracy(vis, &gold.reference).unwrap();
+    eprintln!(
+        "{name}/{}: agreement with the reference {:.4}, false occluded {:.4}, false visible {:.4}, IoU {:.4}",
+        tag(backend),
+        acc.agreement,
+        acc.false_occluded,
+        acc.false_visible,
+        acc.iou_occluded
+    );
+    let ssro_ms = match backend {
+        Backend::Cpu => gold.ssro_ms,
+        Backend::Gpu => run::gpu_frame(&c).unwrap().map_or(0.0, |f| f.ssro_ms),
+    };
+    let adapter = match backend {
+        Backend::Cpu => "cpu (rayon)".to_owned(),
+        Backend::Gpu => run::gpu().map(|g| g.adapter_name()).unwrap_or_default(),
+    };
+    run::record_metric(
+        name,
+        backend,
+        "reference",
+        &serde_json::json!({
+            "accuracy": acc,
+            "ssro_ms": ssro_ms,
+            "reference_ms": gold.reference_ms,
+            "adapter": adapter,
+        }),
+    );
+    if run::recording_baseline() {
+        return;
+    }
+    let baseline = run::baseline().unwrap();
+    let Some(base) = baseline.get(name).and_then(|b| b.get(tag(backend))) else {
+        panic!(
+            "{name}/{}: no baseline in {}; record one with `cargo xtask conformance --record-baseline`",
+            tag(backend),
+            run::baseline_path().display()
+        );
+    };
+    assert!(
+        acc.agreement >= base - run::BASELINE_SLACK,
+        "{name}/{}: agreement {:.4} fell below the baseline {base:.4}",
+        tag(backend),
+        acc.agreement
+    );
+}
+
+fn check_frame(backend: Backend, name: &str) {
+    assert_eq!(backend, Backend::Gpu, "the CPU is the gold standard");
+    let Some(c) = case(name) else { return };
+    let gold = run::gold(&c).unwrap();
+    let Some(f) = run::gpu_frame(&c).unwrap() else {
+        return;
+    };
+    let cmp = run::compare_frames(gold, &f.gbuffer, &f.visibility);
+    eprintln!("{name}/gpu frame: {cmp:?}");
+    let color = ssro_conformance::diff::diff(
+        "colour",
+        &gold.color,
+        &f.color,
+        DiffOptions {
+            tolerance: 3,
+            budget: 5e-3,
+        },
+    )
+    .unwrap();
+    run::record_metric(
+        name,
+        backend,
+        "frame",
+        &serde_json::json!({ "frame": cmp, "color_mismatch": color.fraction }),
+    );
+    assert!(
+        cmp.off_silhouette.is_empty(),
+        "coverage or depth differs away from silhouettes"
+    );
+    assert!(
+        cmp.silhouette_fraction <= 5e-3,
+        "silhouette differences {:.4}",
+        cmp.silhouette_fraction
+    );
+    assert!(
+        cmp.depth_max_rel <= run::DEPTH_REL as f64,
+        "depth differs by {:.2e}",
+        cmp.depth_max_rel
+    );
+    assert!(
+        cmp.visibility_agreement >= 0.995,
+        "visibility agreement {:.4}",
+        cmp.visibility_agreement
+    );
+    // Colour: within 3/255 per channel on at least 99.5% of pixels.
+    check(
+        &format!("{name}-color-gpu"),
+        &gold.color,
+        &f.color,
+        DiffOptions {
+            tolerance: 3,
+            budget: 5e-3,
+        },
+    )
+    .unwrap();
+}
+
+macro_rules! suite {
+    ($($case:ident => $name:literal),* $(,)?) => {
+        $(
+            mod $case {
+                use super::*;
+                conformance_test!(spec, [cpu, gpu], |b| check_spec(b, $name));
+                conformance_test!(reference, [cpu, gpu], |b| check_reference(b, $name));
+                conformance_test!(frame, [gpu], |b| check_frame(b, $name));
+            }
+        )*
+    };
+}
+
+suite! {
+    nave => "nave",
+    knot => "knot",
+    boxes => "boxes",
+    dragon => "dragon",
+    cathedral_nave => "cathedral-nave",
+    cathedral_rose => "cathedral-rose",
+    bunny => "bunny",
+}
