@@ -80,20 +80,56 @@ fn channel_diff(e: &Rgb<u8>, a: &Rgb<u8>) -> u8 {
         .unwrap_or(0)
 }
 
-/// A heat map a person can read: black where equal, dim blue within the tolerance, and
-/// from orange to white by size beyond it (scaled so that a one-level difference shows).
+/// A heat map a person can read at a glance: the expected image as dim grey for context,
+/// and every differing pixel in full colour by size (blue for 1 level, through cyan and
+/// yellow, to red from 32 levels up), grown to 3x3 so that single pixels show at any
+/// zoom. Differences within `tolerance` are drawn smaller (the pixel alone).
 pub fn heatmap(expected: &RgbImage, actual: &RgbImage, tolerance: u8) -> RgbImage {
-    RgbImage::from_fn(expected.width(), expected.height(), |x, y| {
-        let d = channel_diff(expected.get_pixel(x, y), actual.get_pixel(x, y));
-        if d == 0 {
-            Rgb([0, 0, 0])
-        } else if d <= tolerance {
-            Rgb([20, 40, 110])
-        } else {
-            let t = (d as f32 / 64.0).min(1.0);
-            Rgb([255, (120.0 + 135.0 * t) as u8, (255.0 * t * t) as u8])
+    let (w, h) = expected.dimensions();
+    let mut out = RgbImage::from_fn(w, h, |x, y| {
+        let p = expected.get_pixel(x, y).0;
+        let l = (0.2126 * p[0] as f32 + 0.7152 * p[1] as f32 + 0.0722 * p[2] as f32) * 0.3;
+        Rgb([l as u8; 3])
+    });
+    let mut marks = vec![];
+    for y in 0..h {
+        for x in 0..w {
+            let d = channel_diff(expected.get_pixel(x, y), actual.get_pixel(x, y));
+            if d > 0 {
+                marks.push((x, y, d));
+            }
         }
-    })
+    }
+    // Small differences first, so the large ones are drawn on top.
+    marks.sort_by_key(|m| m.2);
+    for (x, y, d) in marks {
+        let c = ramp(d);
+        let r = if d > tolerance { 1 } else { 0 };
+        for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+            for xx in x.saturating_sub(r)..=(x + r).min(w - 1) {
+                out.put_pixel(xx, yy, c);
+            }
+        }
+    }
+    out
+}
+
+/// Colour of a difference of `d` levels: blue, cyan, yellow, red on a log scale.
+pub fn ramp(d: u8) -> Rgb<u8> {
+    let t = ((d as f32).log2() / 5.0).clamp(0.0, 1.0); // 1 -> 0, 32+ -> 1
+    let stops = [
+        [40.0, 90.0, 255.0],
+        [0.0, 230.0, 255.0],
+        [255.0, 235.0, 0.0],
+        [255.0, 30.0, 30.0],
+    ];
+    let f = t * 3.0;
+    let i = (f as usize).min(2);
+    let a = f - i as f32;
+    let c: Vec<u8> = (0..3)
+        .map(|k| (stops[i][k] + (stops[i + 1][k] - stops[i][k]) * a) as u8)
+        .collect();
+    Rgb([c[0], c[1], c[2]])
 }
 
 /// Where the suite writes its images: `$CARGO_TARGET_DIR` or the workspace's `target/`,

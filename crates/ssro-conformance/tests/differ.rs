@@ -53,10 +53,23 @@ fn a_perturbed_image_fails_and_writes_its_diff() {
         assert!(dir.join(f).is_file(), "{f} written");
         assert!(err.to_string().contains(f), "the error names {f}");
     }
-    // The difference image marks exactly the changed pixels.
+    // The difference image marks the changed pixels in full colour, and nothing else.
     let heat = image::open(dir.join("difference.png")).unwrap().to_rgb8();
-    let marked = heat.pixels().filter(|p| p.0 != [0, 0, 0]).count();
-    assert_eq!(marked, 31);
+    let coloured = |p: &Rgb<u8>| p.0[0] != p.0[1] || p.0[1] != p.0[2];
+    for i in 0..31u32 {
+        let (x, y) = ((i * 7) % 64, (i * 11) % 48);
+        assert!(
+            coloured(heat.get_pixel(x, y)),
+            "changed pixel {x},{y} marked"
+        );
+    }
+    let marked = heat.pixels().filter(|p| coloured(p)).count();
+    assert!(
+        marked <= 31 * 9,
+        "only the changed pixels and their 3x3 marks: {marked}"
+    );
+    let unchanged = heat.get_pixel(63, 47);
+    assert!(!coloured(unchanged), "context stays grey");
 }
 
 #[test]
