@@ -10,7 +10,8 @@ pub struct GpuContext {
     pub queue: wgpu::Queue,
     /// The adapter chosen.
     pub adapter_info: wgpu::AdapterInfo,
-    /// Features the adapter has that the benchmark can use (timestamp queries).
+    /// Optional features enabled on the device (timestamp queries, adapter-specific
+    /// format features) where the adapter has them.
     pub features: wgpu::Features,
 }
 
@@ -64,7 +65,10 @@ impl GpuContext {
                 },
             })?;
         let info = adapter.get_info();
-        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        // Timestamps for the benchmark; adapter-specific format features so that GL
+        // adapters can render to float targets where their driver allows it.
+        let features = adapter.features()
+            & (wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("ssro"),
             required_features: features,
