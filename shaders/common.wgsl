@@ -3,7 +3,7 @@
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
 // (linear depth, NO_SURFACE where empty), which `visibility` reads.
 
-// Same fields, order and layout as ssro_core::params::SsroConstants (64 bytes).
+// Same fields, order and layout as ssro_core::params::SsroConstants (80 bytes).
 struct SsroConstants {
     width: u32,
     height: u32,
@@ -16,7 +16,11 @@ struct SsroConstants {
     sin_bias: f32,
     jitter: u32,
     seed: u32,
+    cos_margin: f32,
+    sin_margin: f32,
     _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
     dark: vec4<f32>,
 }
 
@@ -123,6 +127,38 @@ fn start_offset(x: u32, y: u32, c: SsroConstants) -> f32 {
     return f32((h >> 8u) + 1u) * (1.0 / 16777216.0);
 }
 
+// ssro_core::ssro::march_limit: samples of the march that can lie within the radius.
+fn march_limit(p: vec3<f32>, d: vec2<f32>, j: f32, c: SsroConstants) -> u32 {
+    let len = length(p);
+    let sin_delta = c.radius / len;
+    if (!(sin_delta < 1.0)) {
+        return c.max_samples;
+    }
+    let cos_delta = sqrt(1.0 - sin_delta * sin_delta);
+    let cos_lim = cos_delta * c.cos_margin - sin_delta * c.sin_margin;
+    if (!(cos_lim > 0.0)) {
+        return c.max_samples;
+    }
+    let x0 = p / -p.z;
+    let e = vec3<f32>(2.0 * d.x * c.tx / f32(c.width), -2.0 * d.y * c.ty / f32(c.height), 0.0);
+    let a = dot(x0, x0);
+    let b = dot(x0, e);
+    let ee = dot(e, e);
+    let s2 = 1.0 - cos_lim * cos_lim;
+    let qa = b * b - cos_lim * cos_lim * a * ee;
+    if (!(qa < 0.0)) {
+        return c.max_samples;
+    }
+    let qb = 2.0 * a * b * s2;
+    let qc = a * a * s2;
+    let t_max = (-qb - sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa);
+    let n = floor(t_max / c.step_px - j) + 2.0;
+    if (!(n < f32(c.max_samples))) {
+        return c.max_samples;
+    }
+    return u32(max(n, 0.0));
+}
+
 // ssro_core::ssro::visibility: the Visibility code of pixel (x, y).
 fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let w = c.width;
@@ -150,7 +186,8 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let d = dir.xy;
     let s = vec2<f32>(f32(x) + 0.5, f32(y) + 0.5);
     let j = start_offset(x, y, c);
-    for (var i = 0u; i < c.max_samples; i++) {
+    let count = march_limit(p, d, j, c);
+    for (var i = 0u; i < count; i++) {
         let q = s + (f32(i) + j) * c.step_px * d;
         let t = floor(q);
         if (t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h)) {

@@ -3,7 +3,10 @@
 //! - `render`: render a scene with a backend and write its images and numbers.
 //! - `compare`: both backends and the ray-traced reference on one scene, with diffs.
 //! - `conformance`: run the conformance suite and print its metrics per scene and backend.
+//! - `bench`: SSRO's cost on both backends against the ray-traced reference, and its scaling.
 
+mod bench;
+mod chart;
 mod common;
 mod compare;
 mod conformance;
@@ -30,6 +33,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run the conformance suite and print its table of metrics.
     Conformance(conformance::ConformanceArgs),
+    /// Benchmark both backends and the reference; write bench.json, bench.md and charts.
+    Bench(bench::BenchArgs),
 }
 
 fn main() {
@@ -42,6 +47,7 @@ fn main() {
         Command::Render(args) => render::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Conformance(args) => conformance::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     if let Err(e) = result {
         // One clear line, then a non-zero exit.

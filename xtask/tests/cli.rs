@@ -126,3 +126,30 @@ fn bad_input_is_one_error_line_and_leaves_no_files() {
         assert!(files(&out).is_empty(), "{args:?} left {:?}", files(&out));
     }
 }
+
+#[test]
+fn bench_quick_runs_and_writes_its_tables_and_charts() {
+    let out = out_dir("bench");
+    let o = Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(["bench", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "bench.json",
+        "bench.md",
+        "scaling_resolution.png",
+        "scaling_step.png",
+        "scaling_triangles.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} written");
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("bench.json")).unwrap()).unwrap();
+    let case = &json["cases"][0];
+    assert!(case["cpu_ssro_ms"]["median"].as_f64().unwrap() > 0.0);
+    assert!(case["reference_ms"]["median"].as_f64().unwrap() > 0.0);
+    assert!(case["tested_per_pixel"].as_f64().unwrap() > 0.0);
+    assert!(case["bound_ms"].as_f64().unwrap() > 0.0);
+}

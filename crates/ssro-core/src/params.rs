@@ -120,8 +120,17 @@ pub struct SsroConstants {
     pub jitter: u32,
     /// Seed of the jitter hash.
     pub seed: u32,
+    /// `cos(m)`, `m = 1 / focal_px`: the angle one pixel subtends at most, the margin
+    /// [`crate::ssro::march_limit`] adds so that the radius bound is conservative.
+    pub cos_margin: f32,
+    /// `sin(m)`.
+    pub sin_margin: f32,
     /// Padding to the 16-byte alignment of `dark`.
     pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
     /// DARK colour in linear RGB; `w` is unused.
     pub dark: [f32; 4],
 }
@@ -132,6 +141,7 @@ impl SsroConstants {
         params.validate()?;
         proj.validate()?;
         let bias = params.bias_deg.to_radians();
+        let margin = 1.0 / proj.focal_px();
         Ok(SsroConstants {
             width: proj.width,
             height: proj.height,
@@ -144,7 +154,11 @@ impl SsroConstants {
             sin_bias: bias.sin(),
             jitter: params.jitter as u32,
             seed: params.seed,
+            cos_margin: margin.cos(),
+            sin_margin: margin.sin(),
             _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
             dark: [params.dark[0], params.dark[1], params.dark[2], 0.0],
         })
     }

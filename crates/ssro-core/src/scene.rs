@@ -121,6 +121,34 @@ impl Mesh {
             .collect();
     }
 
+    /// Splits every triangle into four at its edge midpoints (normals interpolated and
+    /// renormalized): the same surface with four times the triangles, for measuring how
+    /// costs follow scene size.
+    pub fn subdivide(&mut self) {
+        let mut mid = std::collections::HashMap::new();
+        let mut indices = Vec::with_capacity(self.indices.len() * 4);
+        let tris: Vec<[u32; 3]> = self
+            .indices
+            .chunks_exact(3)
+            .map(|t| [t[0], t[1], t[2]])
+            .collect();
+        for [a, b, c] in tris {
+            let mut m = |i: u32, j: u32| -> u32 {
+                *mid.entry((i.min(j), i.max(j))).or_insert_with(|| {
+                    let p = (self.positions[i as usize] + self.positions[j as usize]) * 0.5;
+                    let n = (self.normals[i as usize] + self.normals[j as usize])
+                        .normalize_or(self.normals[i as usize]);
+                    self.positions.push(p);
+                    self.normals.push(n);
+                    (self.positions.len() - 1) as u32
+                })
+            };
+            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
+            indices.extend([a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]);
+        }
+        self.indices = indices;
+    }
+
     /// Applies a world transform: positions by `m`, normals by its inverse transpose;
     /// a mirroring transform also reverses the winding so front faces stay front faces.
     pub fn transform(&mut self, m: Mat4) {

@@ -189,35 +189,186 @@ pub fn start_offset(x: u32, y: u32, c: &SsroConstants) -> f32 {
     ((h >> 8) + 1) as f32 * (1.0 / 16_777_216.0)
 }
 
+/// How many samples of pixel `p`'s march along `d` (unit, pixels) can lie within the
+/// occlusion radius: `max_samples`, or fewer when the radius is finite.
+///
+/// Every point within `R` of `P` is seen from the eye within the cone of half-angle
+/// `delta = asin(R / |P|)` around `P`. Along the march line the angle between the view
+/// ray of `q(t) = s + t d` and `P` grows with `t`, so once it exceeds `delta` plus the
+/// angle one pixel subtends (the texel centre read is within a pixel of `q`), no later
+/// sample can block. The bound is solved per pixel as a quadratic in `t` in the image
+/// plane, so the march itself pays nothing; it changes no result.
+#[inline]
+pub fn march_limit(p: Vec3, d: Vec2, j: f32, c: &SsroConstants) -> u32 {
+    let len = p.length();
+    let sin_delta = c.radius / len;
+    if !(sin_delta < 1.0) {
+        return c.max_samples; // the eye lies within the radius: no bound
+    }
+    let cos_delta = (1.0 - sin_delta * sin_delta).sqrt();
+    // cos(delta + margin); beyond a right angle the cone covers the half-space: no bound.
+    let cos_lim = cos_delta * c.cos_margin - sin_delta * c.sin_margin;
+    if !(cos_lim > 0.0) {
+        return c.max_samples;
+    }
+    // Image-plane (z = -1) point of P and the change of the view ray per pixel along d.
+    let x0 = p / -p.z;
+    let e = Vec3::new(
+        2.0 * d.x * c.tx / c.width as f32,
+        -2.0 * d.y * c.ty / c.height as f32,
+        0.0,
+    );
+    let (a, b, ee) = (x0.dot(x0), x0.dot(e), e.dot(e));
+    let s2 = 1.0 - cos_lim * cos_lim;
+    // cos(angle)^2 >= cos_lim^2  <=>  qa t^2 + qb t + qc >= 0.
+    let qa = b * b - cos_lim * cos_lim * a * ee;
+    if !(qa < 0.0) {
+        return c.max_samples; // the line never leaves the cone
+    }
+    let qb = 2.0 * a * b * s2;
+    let qc = a * a * s2;
+    let t_max = (-qb - (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa);
+    // Samples i = 0.. sit at (i + j) step; keep every one with (i + j) step <= t_max,
+    // plus one for rounding.
+    let n = (t_max / c.step_px - j).floor() + 2.0;
+    if !(n < c.max_samples as f32) {
+        return c.max_samples;
+    }
+    n.max(0.0) as u32
+}
+
 /// Screen-space reflection-occlusion visibility of pixel `(x, y)` (DESIGN.md section 3).
 ///
 /// `depth` is the whole linear-depth image (row-major, `width * height`, [`NO_SURFACE`]
 /// where empty) and `normal` this pixel's view-space normal. Samples
 /// `q_i = s + (i - 1 + j) step d`, `i = 1..=max_samples`, read the texel `floor(q_i)`;
-/// the march stops at the image border and at the first blocking sample (equation (1) of
-/// the paper: visible iff no sample blocks).
+/// the march stops at the image border, at the first blocking sample (equation (1) of
+/// the paper: visible iff no sample blocks), and where [`march_limit`] shows that no
+/// further sample lies within the radius.
+#[inline]
 pub fn visibility(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Visibility {
+    march(x, y, depth, normal, c, &c.projection(), &mut ())
+}
+
+/// Where the march gets `(u tx, v ty)`, the view ray of a pixel centre at depth 1, that
+/// [`reconstruct`] scales by depth: computed per call from the [`Projection`] (the
+/// definition), or read from a [`RayTable`] that holds the very same values.
+pub trait PixelRays {
+    /// `(u tx, v ty)` of pixel `(x, y)`, bit for bit what [`reconstruct`] multiplies by `z`.
+    fn ray(&self, x: u32, y: u32) -> Vec2;
+}
+
+impl PixelRays for Projection {
+    #[inline(always)]
+    fn ray(&self, x: u32, y: u32) -> Vec2 {
+        let uv = pixel_center_ndc(x, y, self);
+        Vec2::new(uv.x * self.tx, uv.y * self.ty)
+    }
+}
+
+/// Per-frame tables of `u tx` per column and `v ty` per row: [`reconstruct`] without its
+/// two divisions per sample, and with exactly its results.
+#[derive(Clone, Debug)]
+pub struct RayTable {
+    ux: Vec<f32>,
+    vy: Vec<f32>,
+}
+
+impl RayTable {
+    /// Fills the tables for `proj`.
+    pub fn new(proj: &Projection) -> Self {
+        RayTable {
+            ux: (0..proj.width).map(|x| proj.ray(x, 0).x).collect(),
+            vy: (0..proj.height).map(|y| proj.ray(0, y).y).collect(),
+        }
+    }
+}
+
+impl PixelRays for RayTable {
+    #[inline(always)]
+    fn ray(&self, x: u32, y: u32) -> Vec2 {
+        Vec2::new(self.ux[x as usize], self.vy[y as usize])
+    }
+}
+
+/// [`reconstruct`] through a [`PixelRays`].
+#[inline(always)]
+fn reconstruct_with<R: PixelRays>(rays: &R, x: u32, y: u32, z: f32) -> Vec3 {
+    let r = rays.ray(x, y);
+    Vec3::new(r.x * z, r.y * z, -z)
+}
+
+/// [`visibility`] reading pixel rays from `rays` (a [`RayTable`] in the CPU backend):
+/// the same result, cheaper per sample.
+#[inline]
+pub fn visibility_with<R: PixelRays>(
+    x: u32,
+    y: u32,
+    depth: &[f32],
+    normal: Vec3,
+    c: &SsroConstants,
+    rays: &R,
+) -> Visibility {
+    march(x, y, depth, normal, c, rays, &mut ())
+}
+
+/// Watches a march step by step without changing it: how [`criticality`] and
+/// [`MarchStats`] see what [`visibility`] does. Every method defaults to nothing, and
+/// `()` observes nothing at no cost.
+pub trait MarchObserver {
+    /// The pixel has a surface; `cos_a = n.v`.
+    #[inline(always)]
+    fn start(&mut self, _cos_a: f32) {}
+    /// The march begins: `raw_dir_len` is the length compared with [`MIN_MARCH_DIR`],
+    /// `limit` the sample count from [`march_limit`].
+    #[inline(always)]
+    fn direction(&mut self, _raw_dir_len: f32, _limit: u32) {}
+    /// Sample position `q` (continuous pixels) is about to be read.
+    #[inline(always)]
+    fn position(&mut self, _q: Vec2) {}
+    /// A sample with a surface was tested: `w = P_i - P`.
+    #[inline(always)]
+    fn tested(&mut self, _n: Vec3, _w: Vec3, _cos_t: f32, _radius: f32) {}
+}
+
+impl MarchObserver for () {}
+
+/// The march of [`visibility`], reporting to an observer.
+#[inline(always)]
+pub fn march<R: PixelRays, O: MarchObserver>(
+    x: u32,
+    y: u32,
+    depth: &[f32],
+    normal: Vec3,
+    c: &SsroConstants,
+    rays: &R,
+    obs: &mut O,
+) -> Visibility {
     let (w, h) = (c.width, c.height);
     let z = depth[(y * w + x) as usize];
     if !(z > NO_SURFACE) {
         return Visibility::NoSurface;
     }
-    let proj = c.projection();
-    let p = reconstruct(x, y, z, &proj);
+    let p = reconstruct_with(rays, x, y, z);
     let n = normal.normalize();
     let cos_a = n.dot((-p).normalize());
+    obs.start(cos_a);
     let cos_t = match blocking_threshold(cos_a, c) {
         Threshold::Occluded => return Visibility::Occluded,
         Threshold::Visible => return Visibility::Visible,
         Threshold::Test(t) => t,
     };
     let Some(d) = march_direction(p, n) else {
+        obs.direction(0.0, 0);
         return Visibility::Visible;
     };
     let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
     let j = start_offset(x, y, c);
-    for i in 0..c.max_samples {
+    let count = march_limit(p, d, j, c);
+    obs.direction(raw_march_length(p, n), count);
+    for i in 0..count {
         let q = s + (i as f32 + j) * c.step_px * d;
+        obs.position(q);
         let t = q.floor();
         if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
             break;
@@ -230,12 +381,46 @@ pub fn visibility(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants
         if !(zi > NO_SURFACE) {
             continue;
         }
-        let pi = reconstruct(tx, ty, zi, &proj);
-        if is_blocked(n, pi - p, cos_t, c.radius) {
+        let wv = reconstruct_with(rays, tx, ty, zi) - p;
+        obs.tested(n, wv, cos_t, c.radius);
+        if is_blocked(n, wv, cos_t, c.radius) {
             return Visibility::Occluded;
         }
     }
     Visibility::Visible
+}
+
+/// The length [`march_direction`] compares with [`MIN_MARCH_DIR`].
+#[inline(always)]
+fn raw_march_length(p: Vec3, n: Vec3) -> f32 {
+    let z = -p.z;
+    Vec2::new(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z)).length()
+}
+
+/// What one march did, for the benchmark's per-sample costs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MarchStats {
+    /// Sample positions visited (including those that read no surface or the own pixel).
+    pub positions: u64,
+    /// Samples that read a surface and ran the blocked test.
+    pub tested: u64,
+    /// Samples the radius bound allowed, summed.
+    pub limit: u64,
+}
+
+impl MarchObserver for MarchStats {
+    #[inline(always)]
+    fn direction(&mut self, _raw: f32, limit: u32) {
+        self.limit += limit as u64;
+    }
+    #[inline(always)]
+    fn position(&mut self, _q: Vec2) {
+        self.positions += 1;
+    }
+    #[inline(always)]
+    fn tested(&mut self, _n: Vec3, _w: Vec3, _cos_t: f32, _radius: f32) {
+        self.tested += 1;
+    }
 }
 
 /// A whole image of [`Visibility`] codes, row-major, one byte per pixel: exactly the
@@ -349,61 +534,42 @@ impl Criticality {
     }
 }
 
-/// [`Criticality`] of pixel `(x, y)`, following [`visibility`] step by step.
+/// [`Criticality`] of pixel `(x, y)`, observed along the very march of [`visibility`].
 pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Criticality {
-    let mut k = Criticality {
-        cosine: f32::MAX,
-        texel: f32::MAX,
-        radius: f32::MAX,
-    };
-    let (w, h) = (c.width, c.height);
-    let z = depth[(y * w + x) as usize];
-    if !(z > NO_SURFACE) {
-        return k;
+    struct Watch {
+        k: Criticality,
+        cos_bias: f32,
+        finite_radius: bool,
     }
-    let proj = c.projection();
-    let p = reconstruct(x, y, z, &proj);
-    let n = normal.normalize();
-    let cos_a = n.dot((-p).normalize());
-    k.cosine = cos_a.abs().min((cos_a - c.cos_bias).abs());
-    let cos_t = match blocking_threshold(cos_a, c) {
-        Threshold::Test(t) => t,
-        _ => return k,
-    };
-    let zz = -p.z;
-    let raw = Vec2::new(n.x + n.z * p.x / zz, -(n.y + n.z * p.y / zz));
-    k.texel = (raw.length() - MIN_MARCH_DIR).abs();
-    let Some(d) = march_direction(p, n) else {
-        return k;
-    };
-    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-    let j = start_offset(x, y, c);
-    for i in 0..c.max_samples {
-        let q = s + (i as f32 + j) * c.step_px * d;
-        let edge = (q - q.round()).abs().min_element();
-        k.texel = k.texel.min(edge);
-        let t = q.floor();
-        if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
-            break;
+    impl MarchObserver for Watch {
+        fn start(&mut self, cos_a: f32) {
+            self.k.cosine = cos_a.abs().min((cos_a - self.cos_bias).abs());
         }
-        let (tx, ty) = (t.x as u32, t.y as u32);
-        if tx == x && ty == y {
-            continue;
+        fn direction(&mut self, raw: f32, _limit: u32) {
+            self.k.texel = self.k.texel.min((raw - MIN_MARCH_DIR).abs());
         }
-        let zi = depth[(ty * w + tx) as usize];
-        if !(zi > NO_SURFACE) {
-            continue;
+        fn position(&mut self, q: Vec2) {
+            self.k.texel = self.k.texel.min((q - q.round()).abs().min_element());
         }
-        let wv = reconstruct(tx, ty, zi, &proj) - p;
-        if c.radius < f32::MAX {
-            k.radius = k.radius.min((wv.length() - c.radius).abs() / c.radius);
-        }
-        if wv.length() <= c.radius {
-            k.cosine = k.cosine.min(blocked_margin(n, wv, cos_t).abs());
-        }
-        if is_blocked(n, wv, cos_t, c.radius) {
-            break;
+        fn tested(&mut self, n: Vec3, w: Vec3, cos_t: f32, radius: f32) {
+            let len = w.length();
+            if self.finite_radius {
+                self.k.radius = self.k.radius.min((len - radius).abs() / radius);
+            }
+            if len <= radius {
+                self.k.cosine = self.k.cosine.min(blocked_margin(n, w, cos_t).abs());
+            }
         }
     }
-    k
+    let mut watch = Watch {
+        k: Criticality {
+            cosine: f32::MAX,
+            texel: f32::MAX,
+            radius: f32::MAX,
+        },
+        cos_bias: c.cos_bias,
+        finite_radius: c.radius < f32::MAX,
+    };
+    march(x, y, depth, normal, c, &c.projection(), &mut watch);
+    watch.k
 }

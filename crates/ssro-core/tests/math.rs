@@ -429,3 +429,59 @@ fn a_sample_at_the_own_pixel_or_without_surface_never_blocks() {
         Visibility::Visible
     );
 }
+
+#[test]
+fn the_march_limit_never_cuts_a_sample_that_could_lie_within_the_radius() {
+    let proj = Projection::new(640, 480, 55.0);
+    let mut rng = Lcg(9);
+    let mut bounded = 0;
+    for _ in 0..3000 {
+        let radius = rng.range(0.05, 20.0);
+        let step = rng.range(0.5, 16.0);
+        let c = SsroConstants::new(
+            &SsroParams {
+                radius,
+                step_px: step,
+                max_samples: 4096,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
+        let (x, y) = ((rng.next() * 640.0) as u32, (rng.next() * 480.0) as u32);
+        let p = reconstruct(x, y, rng.range(0.5, 60.0), &proj);
+        let ang = rng.range(0.0, std::f32::consts::TAU);
+        let d = glam::Vec2::new(ang.cos(), ang.sin());
+        let j = rng.range(1e-3, 1.0);
+        let n = march_limit(p, d, j, &c);
+        if n >= c.max_samples {
+            continue;
+        }
+        bounded += 1;
+        let s = glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+        // Every texel centre read after the limit is on a view ray that passes farther
+        // than the radius from P, whatever its depth.
+        for i in n..n + 200 {
+            let q = s + (i as f32 + j) * step * d;
+            let t = q.floor();
+            if t.x < 0.0 || t.y < 0.0 || t.x >= 640.0 || t.y >= 480.0 {
+                break;
+            }
+            let dir = reconstruct(t.x as u32, t.y as u32, 1.0, &proj).normalize();
+            let along = p.dot(dir);
+            let closest = if along > 0.0 {
+                (p - dir * along).length()
+            } else {
+                p.length()
+            };
+            assert!(
+                closest > radius,
+                "sample {i} of {n}: ray passes {closest} from P, radius {radius}"
+            );
+        }
+    }
+    assert!(
+        bounded > 1000,
+        "the bound applies often enough to be tested: {bounded}"
+    );
+}

@@ -67,11 +67,13 @@ pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap
         )));
     }
     let w = g.width as usize;
+    // Per-frame pixel-ray tables: the same numbers as `reconstruct`, without its divisions.
+    let rays = ssro::RayTable::new(&constants.projection());
     let mut data = vec![0u8; g.len()];
     data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, out) in row.iter_mut().enumerate() {
-            *out = ssro::visibility(x as u32, y as u32, &g.depth, g.normal[y * w + x], constants)
-                .code();
+            let n = g.normal[y * w + x];
+            *out = ssro::visibility_with(x as u32, y as u32, &g.depth, n, constants, &rays).code();
         }
     });
     Ok(VisibilityMap {

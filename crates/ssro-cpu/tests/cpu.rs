@@ -210,3 +210,76 @@ fn ssro_pass_rejects_constants_for_another_size() {
 fn an_empty_scene_is_an_error() {
     assert!(SceneBvh::build(&Scene::default()).is_err());
 }
+
+/// The march of `ssro_core::ssro::visibility` without its radius bound: a test oracle.
+fn unbounded(x: u32, y: u32, g: &ssro_core::GBuffer, c: &SsroConstants) -> Visibility {
+    use ssro_core::ssro::*;
+    let i = (y * g.width + x) as usize;
+    let z = g.depth[i];
+    if !(z > 0.0) {
+        return Visibility::NoSurface;
+    }
+    let proj = c.projection();
+    let p = reconstruct(x, y, z, &proj);
+    let n = g.normal[i].normalize();
+    let cos_t = match blocking_threshold(n.dot((-p).normalize()), c) {
+        Threshold::Occluded => return Visibility::Occluded,
+        Threshold::Visible => return Visibility::Visible,
+        Threshold::Test(t) => t,
+    };
+    let Some(d) = march_direction(p, n) else {
+        return Visibility::Visible;
+    };
+    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let j = start_offset(x, y, c);
+    for k in 0..c.max_samples {
+        let t = (s + (k as f32 + j) * c.step_px * d).floor();
+        if t.x < 0.0 || t.y < 0.0 || t.x >= g.width as f32 || t.y >= g.height as f32 {
+            break;
+        }
+        let (tx, ty) = (t.x as u32, t.y as u32);
+        let zi = g.depth[(ty * g.width + tx) as usize];
+        if (tx, ty) == (x, y) || !(zi > 0.0) {
+            continue;
+        }
+        if is_blocked(n, reconstruct(tx, ty, zi, &proj) - p, cos_t, c.radius) {
+            return Visibility::Occluded;
+        }
+    }
+    Visibility::Visible
+}
+
+#[test]
+fn the_radius_bound_changes_no_result() {
+    for (name, radius, jitter) in [
+        ("nave", 2.0, false),
+        ("knot", 1.0, true),
+        ("nave", 6.0, true),
+        ("boxes", 0.5, false),
+    ] {
+        let b = builtin::scene(name).unwrap();
+        let cam = b.scene.default_camera(256, 200).unwrap();
+        let g = render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
+        let params = SsroParams {
+            radius,
+            jitter,
+            step_px: 1.5,
+            ..Default::default()
+        };
+        let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+        let vis = ssro_pass(&g, &c).unwrap();
+        let mut occluded = 0;
+        for y in 0..g.height {
+            for x in 0..g.width {
+                let want = unbounded(x, y, &g, &c);
+                occluded += (want == Visibility::Occluded) as u32;
+                assert_eq!(
+                    vis.data[(y * g.width + x) as usize],
+                    want.code(),
+                    "{name} r {radius}: pixel {x},{y}"
+                );
+            }
+        }
+        assert!(occluded > 100, "{name}: something to get right");
+    }
+}

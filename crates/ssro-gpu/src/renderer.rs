@@ -60,6 +60,52 @@ impl Renderer {
         &self.ssro
     }
 
+    /// Renders one whole frame (G-buffer, SSRO, composite) in one submission and waits
+    /// for it, reading nothing back: the frame time a renderer would see.
+    pub fn render_timed(
+        &self,
+        ctx: &GpuContext,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) -> Result<f64> {
+        let (w, h) = (camera.width, camera.height);
+        let dev = &ctx.device;
+        let targets = GBufferTargets::new(ctx, w, h);
+        let vis = visibility_texture(ctx, w, h);
+        let color = texture(
+            ctx,
+            "color",
+            w,
+            h,
+            wgpu::TextureFormat::Rgba32Float,
+            wgpu::TextureUsages::STORAGE_BINDING,
+        );
+        let g = &targets.gbuffer;
+        let views = [&g.depth, &g.normal, &vis].map(|t| t.create_view(&Default::default()));
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        let t = Instant::now();
+        let mut enc = dev.create_command_encoder(&Default::default());
+        self.gbuffer
+            .record(dev, &mut enc, &self.mesh, camera, &targets)?;
+        let inputs = SsroInputs {
+            depth: &views[0],
+            normal: &views[1],
+            output: &views[2],
+        };
+        self.ssro
+            .record(dev, &mut enc, &inputs, constants, &decode)?;
+        let io = CompositeInputs {
+            gbuffer: g,
+            visibility: &vis,
+            output: &color,
+        };
+        self.composite
+            .record(dev, &mut enc, &io, camera, constants)?;
+        ctx.queue.submit([enc.finish()]);
+        ctx.wait()?;
+        Ok(t.elapsed().as_secs_f64() * 1e3)
+    }
+
     /// Renders one frame and reads back G-buffer, visibility and colour.
     pub fn render(
         &self,

@@ -207,6 +207,20 @@ impl SsroPass {
         constants: &SsroConstants,
         decode: &InputDecode,
     ) -> Result<()> {
+        self.record_timed(device, encoder, inputs, constants, decode, None)
+    }
+
+    /// [`SsroPass::record`], writing GPU timestamps at the start and end of the compute
+    /// pass (the device needs `Features::TIMESTAMP_QUERY`).
+    pub fn record_timed(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        inputs: &SsroInputs,
+        constants: &SsroConstants,
+        decode: &InputDecode,
+        timestamps: Option<wgpu::ComputePassTimestampWrites>,
+    ) -> Result<()> {
         let bind_group = scoped(device, "ssro bind group", || {
             let c = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("ssro constants"),
@@ -247,7 +261,7 @@ impl SsroPass {
         })?;
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("ssro"),
-            timestamp_writes: None,
+            timestamp_writes: timestamps,
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind_group, &[]);

@@ -291,7 +291,7 @@ fn a_real_depth32float_buffer_can_be_the_depth_input() {
         DepthInput::Hardware {
             near: cam.near,
             far: cam.far,
-            reversed: false,
+            reversed: true,
         },
         NormalInput::View,
         false,
@@ -299,6 +299,12 @@ fn a_real_depth32float_buffer_can_be_the_depth_input() {
     .unwrap();
     let hw = run(&ctx, &pass, &targets.zbuffer, &g.normal, &c, &decode).unwrap();
     let m = mismatch(&hw, &linear);
+    let count = |v: &[u8], k: u8| v.iter().filter(|&&x| x == k).count();
+    assert_eq!(
+        count(&hw, 128),
+        count(&linear, 128),
+        "the cleared far plane decodes to no surface"
+    );
     assert!(linear.iter().filter(|&&v| v == 0).count() > 1000);
     assert!(m < 5e-3, "mismatch {m}");
 }

@@ -76,7 +76,11 @@ fn ssro_constants_have_the_same_layout_in_wgsl_and_rust() {
         ("sin_bias", offset_of!(SsroConstants, sin_bias)),
         ("jitter", offset_of!(SsroConstants, jitter)),
         ("seed", offset_of!(SsroConstants, seed)),
+        ("cos_margin", offset_of!(SsroConstants, cos_margin)),
+        ("sin_margin", offset_of!(SsroConstants, sin_margin)),
         ("_pad0", offset_of!(SsroConstants, _pad0)),
+        ("_pad1", offset_of!(SsroConstants, _pad1)),
+        ("_pad2", offset_of!(SsroConstants, _pad2)),
         ("dark", offset_of!(SsroConstants, dark)),
     ];
     let rust: Vec<(String, u32)> = rust
@@ -130,6 +134,7 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "is_blocked",
         "pcg_hash",
         "start_offset",
+        "march_limit",
         "visibility",
         "env_uv",
         "sh9_basis",

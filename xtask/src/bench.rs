@@ -1,0 +1,646 @@
+//! `cargo xtask bench`: what SSRO costs on each backend against ray tracing, on the same
+//! frames in the same run, with its scaling in pixels, samples and triangles.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde::Serialize;
+use serde_json::json;
+use ssro_conformance::cases::{case, Case, Prepared};
+use ssro_core::ssro::{march, MarchStats, Visibility, VisibilityMap};
+use ssro_core::{Camera, GBuffer, SsroConstants};
+use ssro_cpu::SceneBvh;
+use ssro_gpu::{DepthInput, GpuContext, InputDecode, NormalInput, SsroInputs};
+
+use crate::chart::{Chart, Series, COLORS};
+use crate::common::OutDir;
+
+/// Flags of `bench`.
+#[derive(Args, Clone, Debug)]
+pub struct BenchArgs {
+    /// Check that everything runs: one repetition, small images, short sweeps.
+    #[arg(long)]
+    pub quick: bool,
+    /// Timed repetitions per measurement (after one warm-up).
+    #[arg(long, default_value_t = 9)]
+    pub reps: usize,
+    /// Output directory.
+    #[arg(long, default_value = "out/bench")]
+    pub out: PathBuf,
+}
+
+/// Median and spread of repeated timings, in ms.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Stat {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+    pub n: usize,
+}
+
+fn stat(mut v: Vec<f64>) -> Stat {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Stat {
+        median: if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        },
+        min: v[0],
+        max: v[n - 1],
+        n,
+    }
+}
+
+/// Runs `f` once to warm up, then `reps` times, timing each with the wall clock.
+fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
+    f()?;
+    let mut t = Vec::with_capacity(reps);
+    for _ in 0..reps.max(1) {
+        let s = Instant::now();
+        f()?;
+        t.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(stat(t))
+}
+
+/// The GPU side of the benchmark: the SSRO pass on uploaded G-buffers, timed with
+/// timestamp queries where the adapter has them, else fenced wall time.
+struct Gpu {
+    ctx: GpuContext,
+    pass: ssro_gpu::SsroPass,
+    queries: Option<wgpu::QuerySet>,
+}
+
+impl Gpu {
+    fn new() -> Result<Option<Self>> {
+        let ctx = match GpuContext::new() {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("!!!! no GPU adapter, GPU columns stay empty: {e}");
+                return Ok(None);
+            }
+        };
+        let pass = ssro_gpu::SsroPass::new(&ctx.device)?;
+        let queries = ctx
+            .features
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+            .then(|| {
+                ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                    label: Some("ssro timestamps"),
+                    ty: wgpu::QueryType::Timestamp,
+                    count: 2,
+                })
+            });
+        Ok(Some(Gpu { ctx, pass, queries }))
+    }
+
+    fn timing_method(&self) -> &'static str {
+        if self.queries.is_some() {
+            "GPU timestamp queries around the compute pass"
+        } else {
+            "fenced wall time (submit and wait)"
+        }
+    }
+
+    /// Times the SSRO pass on `g` and returns its visibility too.
+    fn ssro(&self, g: &GBuffer, c: &SsroConstants, reps: usize) -> Result<(Stat, VisibilityMap)> {
+        let ctx = &self.ctx;
+        let up = ssro_gpu::upload_gbuffer(ctx, g)?;
+        let out = ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("bench visibility"),
+            size: wgpu::Extent3d {
+                width: g.width,
+                height: g.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        let resolve = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: 16,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let read = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: None,
+            size: 16,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let once = || -> Result<f64> {
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            let ts = self
+                .queries
+                .as_ref()
+                .map(|q| wgpu::ComputePassTimestampWrites {
+                    query_set: q,
+                    beginning_of_pass_write_index: Some(0),
+                    end_of_pass_write_index: Some(1),
+                });
+            let inputs = SsroInputs {
+                depth: &views[0],
+                normal: &views[1],
+                output: &views[2],
+            };
+            self.pass
+                .record_timed(&ctx.device, &mut enc, &inputs, c, &decode, ts)?;
+            if let Some(q) = &self.queries {
+                enc.resolve_query_set(q, 0..2, &resolve, 0);
+                enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
+            }
+            let t = Instant::now();
+            ctx.queue.submit([enc.finish()]);
+            ctx.wait()?;
+            let wall = t.elapsed().as_secs_f64() * 1e3;
+            if self.queries.is_none() {
+                return Ok(wall);
+            }
+            let (tx, rx) = std::sync::mpsc::channel();
+            read.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+            ctx.wait()?;
+            rx.recv()?.context("mapping timestamps")?;
+            let ticks: [u64; 2] = {
+                let data = read.slice(..).get_mapped_range().context("timestamps")?;
+                bytemuck::pod_read_unaligned(&data[..16])
+            };
+            read.unmap();
+            let ns =
+                ticks[1].saturating_sub(ticks[0]) as f64 * ctx.queue.get_timestamp_period() as f64;
+            Ok(ns * 1e-6)
+        };
+        once()?;
+        let mut t = vec![];
+        for _ in 0..reps.max(1) {
+            t.push(once()?);
+        }
+        let vis = ssro_gpu::ssro_on_gbuffer(ctx, &self.pass, g, c)?;
+        Ok((stat(t), vis))
+    }
+}
+
+/// Samples per pixel of a frame, summed with the very march that `visibility` runs.
+fn march_stats(g: &GBuffer, c: &SsroConstants) -> (MarchStats, u64, u64) {
+    let (mut s, mut surface, mut occluded) = (MarchStats::default(), 0, 0);
+    for y in 0..g.height {
+        for x in 0..g.width {
+            let i = (y * g.width + x) as usize;
+            match march(x, y, &g.depth, g.normal[i], c, &c.projection(), &mut s) {
+                Visibility::NoSurface => {}
+                v => {
+                    surface += 1;
+                    occluded += (v == Visibility::Occluded) as u64;
+                }
+            }
+        }
+    }
+    (s, surface, occluded)
+}
+
+/// One case at one size: every measurement of the main table.
+#[derive(Serialize)]
+struct Row {
+    case: String,
+    width: u32,
+    height: u32,
+    triangles: usize,
+    step_px: f32,
+    radius: f32,
+    cpu_ssro_ms: Stat,
+    gpu_ssro_ms: Option<Stat>,
+    cpu_frame_ms: Stat,
+    gpu_frame_ms: Option<Stat>,
+    reference_ms: Stat,
+    bvh_build_ms: f64,
+    surface_pixels: u64,
+    occluded_pixels: u64,
+    positions_per_pixel: f64,
+    tested_per_pixel: f64,
+    cpu_ns_per_tested_sample: f64,
+    speedup_vs_reference: f64,
+    gpu_vs_cpu_mismatch: Option<f64>,
+}
+
+fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, SsroConstants)> {
+    let p = c.prepare(w, h)?;
+    let bvh = SceneBvh::build(&p.scene)?;
+    let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
+    let k = SsroConstants::new(&p.params, &p.camera.projection())?;
+    Ok((p, bvh, g, k))
+}
+
+fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -> Result<Row> {
+    let (p, bvh, g, k) = prepare(c, w, h)?;
+    let t = Instant::now();
+    let _ = SceneBvh::build(&p.scene)?;
+    let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
+    let mut vis = None;
+    let cpu_ssro = measure(reps, || {
+        vis = Some(ssro_cpu::ssro_pass(&g, &k)?);
+        Ok(())
+    })?;
+    let vis = vis.expect("measured");
+    // Nothing gets faster by changing results: the timed output is the specification's.
+    if vis != ssro_conformance::run::spec(&g, &k) {
+        bail!(
+            "{}: the timed CPU visibility differs from the core functions",
+            c.name
+        );
+    }
+    let cam: &Camera = &p.camera;
+    let reference_ms = measure(reps.min(5), || {
+        ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
+        Ok(())
+    })?;
+    let (stats, surface, occluded) = march_stats(&g, &k);
+    let sh = p.env.irradiance_sh9();
+    let cpu_frame = if frames {
+        measure(reps.min(5), || {
+            let g = ssro_cpu::render_gbuffer(&bvh, cam, None)?;
+            let v = ssro_cpu::ssro_pass(&g, &k)?;
+            ssro_cpu::composite(
+                &g,
+                &v,
+                &p.scene.materials,
+                cam,
+                &p.env,
+                &sh,
+                glam::Vec3::ZERO,
+            )?;
+            Ok(())
+        })?
+    } else {
+        Stat::default()
+    };
+    let (mut gpu_ssro, mut gpu_frame, mut mismatch) = (None, None, None);
+    if let Some(gpu) = gpu {
+        let (s, gvis) = gpu.ssro(&g, &k, reps)?;
+        let m = ssro_conformance::run::mismatches(&vis, &gvis, &g, &k);
+        if !m.unexplained.is_empty() {
+            bail!(
+                "{}: GPU visibility differs beyond float margin at {:?}",
+                c.name,
+                &m.unexplained[..m.unexplained.len().min(5)]
+            );
+        }
+        gpu_ssro = Some(s);
+        mismatch = Some(m.fraction);
+        if frames {
+            let r = ssro_gpu::Renderer::new(&gpu.ctx, &p.scene, &p.env)?;
+            gpu_frame = Some(measure(reps.min(5), || {
+                r.render_timed(&gpu.ctx, cam, &k)?;
+                Ok(())
+            })?);
+        }
+    }
+    let px = (w * h) as f64;
+    Ok(Row {
+        case: c.name.to_owned(),
+        width: w,
+        height: h,
+        triangles: p.scene.triangle_count(),
+        step_px: p.params.step_px,
+        radius: p.params.radius,
+        speedup_vs_reference: reference_ms.median / cpu_ssro.median,
+        cpu_ns_per_tested_sample: cpu_ssro.median * 1e6 / stats.tested.max(1) as f64,
+        cpu_ssro_ms: cpu_ssro,
+        gpu_ssro_ms: gpu_ssro,
+        cpu_frame_ms: cpu_frame,
+        gpu_frame_ms: gpu_frame,
+        reference_ms,
+        bvh_build_ms,
+        surface_pixels: surface,
+        occluded_pixels: occluded,
+        positions_per_pixel: stats.positions as f64 / px,
+        tested_per_pixel: stats.tested as f64 / px,
+        gpu_vs_cpu_mismatch: mismatch,
+    })
+}
+
+/// Streams through 256 MiB on every core: the memory bandwidth the bound uses, measured.
+fn read_bandwidth_gbs() -> f64 {
+    use rayon::prelude::*;
+    let v = vec![1.0f32; 64 << 20];
+    let mut best = 0.0f64;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let s: f32 = v.par_chunks(1 << 16).map(|c| c.iter().sum::<f32>()).sum();
+        let secs = t.elapsed().as_secs_f64();
+        std::hint::black_box(s);
+        best = best.max((v.len() * 4) as f64 / secs / 1e9);
+    }
+    best
+}
+
+fn cpu_info() -> (String, f64, u32, usize) {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |k: &str| {
+        info.lines()
+            .find(|l| l.starts_with(k))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|s| s.trim().to_owned())
+            .unwrap_or_default()
+    };
+    let ghz = field("cpu MHz").parse::<f64>().unwrap_or(2000.0) / 1000.0;
+    let flags = field("flags");
+    let lanes = if flags.contains("avx512f") {
+        16
+    } else if flags.contains("avx2") {
+        8
+    } else {
+        4
+    };
+    (
+        field("model name"),
+        ghz,
+        lanes,
+        rayon::current_num_threads(),
+    )
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let quick = args.quick;
+    let reps = if quick { 1 } else { args.reps };
+    let (w, h) = if quick { (320, 256) } else { (1280, 1024) };
+    let gpu = Gpu::new()?;
+    let adapter = gpu.as_ref().map(|g| g.ctx.adapter_name());
+    let out = OutDir::create(&args.out)?;
+    let mut cases = vec![case("nave").expect("built in")];
+    if ssro_core::shared_testdata_dir().is_some() {
+        cases.push(case("dragon").expect("known"));
+        cases.push(case("cathedral-nave").expect("known"));
+    } else {
+        eprintln!("note: shared test data not found: built-in case only");
+    }
+    let mut rows = vec![];
+    for c in &cases {
+        eprintln!("bench {} at {w}x{h} ...", c.name);
+        rows.push(row(c, w, h, reps, gpu.as_ref(), true)?);
+    }
+
+    // Scaling on the built-in nave: pixels, then step, then triangles.
+    let nave = case("nave").expect("built in");
+    let sizes: Vec<(u32, u32)> = if quick {
+        vec![(160, 128), (320, 256)]
+    } else {
+        vec![(640, 512), (1280, 1024), (1920, 1536), (2560, 2048)]
+    };
+    let mut by_size = vec![];
+    for &(sw, sh) in &sizes {
+        eprintln!("scaling: {sw}x{sh}");
+        by_size.push(row(&nave, sw, sh, reps.min(5), gpu.as_ref(), false)?);
+    }
+    let steps: Vec<f32> = if quick {
+        vec![4.0, 16.0]
+    } else {
+        vec![1.0, 2.0, 4.0, 8.0, 12.0, 16.0]
+    };
+    let mut by_step = vec![];
+    for &step in &steps {
+        eprintln!("scaling: step {step}");
+        let c = Case {
+            step,
+            ..nave.clone()
+        };
+        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false)?);
+    }
+    let levels = if quick { 1 } else { 4 };
+    let mut by_tris = vec![];
+    for level in 0..=levels {
+        let (mut p, _, _, k) = prepare(&nave, w, h)?;
+        for _ in 0..level {
+            p.scene.meshes.iter_mut().for_each(|m| m.subdivide());
+        }
+        eprintln!("scaling: {} triangles", p.scene.triangle_count());
+        let bvh = SceneBvh::build(&p.scene)?;
+        let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
+        let ssro = measure(reps.min(5), || {
+            ssro_cpu::ssro_pass(&g, &k)?;
+            Ok(())
+        })?;
+        let reference = measure(reps.min(3), || {
+            ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
+            Ok(())
+        })?;
+        let gpu_ms = match &gpu {
+            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5))?.0.median),
+            None => None,
+        };
+        by_tris.push(json!({ "triangles": p.scene.triangle_count(), "cpu_ssro_ms": ssro, "reference_ms": reference, "gpu_ssro_ms": gpu_ms }));
+    }
+
+    // The bound: per tested sample the inner loop does about OPS floating-point
+    // operations (sample position 4, floor and bounds 6, own-pixel test 2, pixel ray and
+    // position 3, w and its length 9 with a square root, blocked test 5, loop 3), counting
+    // the square root as 4. The compute bound spreads them over every core's SIMD lanes at
+    // one FMA (2 operations) per lane per cycle. The memory bound reads what must be read
+    // at least once: the frame's depth, normals and output, or 4 bytes per tested sample if
+    // that is more, at the measured bandwidth. The bound is the larger: no implementation
+    // on these cores can be faster.
+    const OPS: f64 = 35.0;
+    let (model, ghz, lanes, cores) = cpu_info();
+    let bw = read_bandwidth_gbs();
+    let ops_per_sample = OPS;
+    let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
+    let bound_ms_of = |r: &Row| {
+        let samples = r.tested_per_pixel * (r.width * r.height) as f64;
+        let bytes = ((4 + 12 + 1) as f64 * (r.width * r.height) as f64).max(4.0 * samples);
+        (samples / compute_rate).max(bytes / (bw * 1e9)) * 1e3
+    };
+    let mut table = String::new();
+    table += &format!(
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz, {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
+        adapter.clone().unwrap_or_else(|| "none".into()),
+        gpu.as_ref().map_or("-", |g| g.timing_method())
+    );
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    let mut rows_json = vec![];
+    for r in &rows {
+        let bound_ms = bound_ms_of(r);
+        let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
+        table += &format!(
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x |\n",
+            r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
+            r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max,
+            f(&r.gpu_ssro_ms), r.reference_ms.median, r.speedup_vs_reference,
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms
+        );
+        let mut j = serde_json::to_value(r)?;
+        j["bound_ms"] = json!(bound_ms);
+        j["ratio_to_bound"] = json!(r.cpu_ssro_ms.median / bound_ms);
+        rows_json.push(j);
+    }
+    table += &format!(
+        "\nBound = max(compute, memory). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Memory: the frame's depth, normals and output (17 bytes per pixel), or 4 bytes per tested sample if more, at the measured {bw:.1} GB/s.\n",
+        compute_rate / 1e6,
+    );
+    println!("{table}");
+
+    let series = |name: &str, k: usize, pts: Vec<(f64, f64)>| Series {
+        name: name.into(),
+        color: COLORS[k],
+        points: pts,
+    };
+    let ms = |s: &Option<Stat>| s.map_or(f64::NAN, |s| s.median);
+    let charts = [
+        (
+            "scaling_resolution.png",
+            Chart {
+                title: "COST AGAINST PIXELS (BUILTIN NAVE)".into(),
+                x_label: "megapixels".into(),
+                y_label: "ms".into(),
+                log_x: true,
+                log_y: true,
+                series: vec![
+                    series(
+                        "CPU SSRO",
+                        0,
+                        by_size
+                            .iter()
+                            .map(|r| ((r.width * r.height) as f64 / 1e6, r.cpu_ssro_ms.median))
+                            .collect(),
+                    ),
+                    series(
+                        "GPU SSRO",
+                        1,
+                        by_size
+                            .iter()
+                            .map(|r| ((r.width * r.height) as f64 / 1e6, ms(&r.gpu_ssro_ms)))
+                            .collect(),
+                    ),
+                    series(
+                        "reference",
+                        2,
+                        by_size
+                            .iter()
+                            .map(|r| ((r.width * r.height) as f64 / 1e6, r.reference_ms.median))
+                            .collect(),
+                    ),
+                ],
+            },
+        ),
+        (
+            "scaling_step.png",
+            Chart {
+                title: "COST AGAINST SAMPLE STEP".into(),
+                x_label: "step (px)".into(),
+                y_label: "ms".into(),
+                log_x: true,
+                log_y: true,
+                series: vec![
+                    series(
+                        "CPU SSRO",
+                        0,
+                        by_step
+                            .iter()
+                            .map(|r| (r.step_px as f64, r.cpu_ssro_ms.median))
+                            .collect(),
+                    ),
+                    series(
+                        "GPU SSRO",
+                        1,
+                        by_step
+                            .iter()
+                            .map(|r| (r.step_px as f64, ms(&r.gpu_ssro_ms)))
+                            .collect(),
+                    ),
+                    series(
+                        "tested/px",
+                        3,
+                        by_step
+                            .iter()
+                            .map(|r| (r.step_px as f64, r.tested_per_pixel))
+                            .collect(),
+                    ),
+                ],
+            },
+        ),
+        (
+            "scaling_triangles.png",
+            Chart {
+                title: "COST AGAINST TRIANGLES".into(),
+                x_label: "triangles".into(),
+                y_label: "ms".into(),
+                log_x: true,
+                log_y: true,
+                series: vec![
+                    series(
+                        "CPU SSRO",
+                        0,
+                        by_tris
+                            .iter()
+                            .map(|r| {
+                                (
+                                    r["triangles"].as_f64().unwrap_or(0.0),
+                                    r["cpu_ssro_ms"]["median"].as_f64().unwrap_or(f64::NAN),
+                                )
+                            })
+                            .collect(),
+                    ),
+                    series(
+                        "GPU SSRO",
+                        1,
+                        by_tris
+                            .iter()
+                            .map(|r| {
+                                (
+                                    r["triangles"].as_f64().unwrap_or(0.0),
+                                    r["gpu_ssro_ms"].as_f64().unwrap_or(f64::NAN),
+                                )
+                            })
+                            .collect(),
+                    ),
+                    series(
+                        "reference",
+                        2,
+                        by_tris
+                            .iter()
+                            .map(|r| {
+                                (
+                                    r["triangles"].as_f64().unwrap_or(0.0),
+                                    r["reference_ms"]["median"].as_f64().unwrap_or(f64::NAN),
+                                )
+                            })
+                            .collect(),
+                    ),
+                ],
+            },
+        ),
+    ];
+    for (name, chart) in &charts {
+        let img = chart.render();
+        out.write(name, |p| {
+            Ok(img.save_with_format(p, image::ImageFormat::Png)?)
+        })?;
+    }
+    let report = json!({
+        "quick": quick,
+        "reps": reps,
+        "machine": { "cpu": model, "threads": cores, "ghz": ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
+        "gpu_adapter": adapter,
+        "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
+        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
+        "cases": rows_json,
+        "scaling": {
+            "resolution": by_size,
+            "step": by_step,
+            "triangles": by_tris,
+        },
+    });
+    out.json("bench.json", &report)?;
+    out.write("bench.md", |p| Ok(std::fs::write(p, &table)?))?;
+    eprintln!("wrote {}", args.out.display());
+    Ok(())
+}
