@@ -18,9 +18,9 @@ struct SsroConstants {
     seed: u32,
     cos_margin: f32,
     sin_margin: f32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    thickness: f32,
+    thickness_per_depth: f32,
+    edge: u32,
     dark: vec4<f32>,
 }
 
@@ -43,6 +43,7 @@ const THRESHOLD_OCCLUDED: f32 = 0.0;
 const THRESHOLD_VISIBLE: f32 = 1.0;
 const THRESHOLD_TEST: f32 = 2.0;
 const PI: f32 = 3.14159265358979;
+const F32_MAX: f32 = 3.40282347e38;
 
 // SsroConstants::projection
 fn constants_projection(c: SsroConstants) -> Projection {
@@ -191,6 +192,9 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         let q = s + (f32(i) + j) * c.step_px * d;
         let t = floor(q);
         if (t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h)) {
+            if (c.edge == 1u && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
+                return VIS_OCCLUDED;
+            }
             break;
         }
         let tx = u32(t.x);
@@ -204,10 +208,31 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
         let pi = reconstruct(tx, ty, zi, proj);
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
+            if (c.thickness < F32_MAX || c.thickness_per_depth > 0.0) {
+                let back = reconstruct(tx, ty, slab_back_depth(zi, c), proj) - p;
+                if (is_blocked(n, back, cos_t, F32_MAX)) {
+                    continue;
+                }
+            }
             return VIS_OCCLUDED;
         }
     }
     return VIS_VISIBLE;
+}
+
+fn slab_back_depth(z: f32, c: SsroConstants) -> f32 {
+    return z + c.thickness + c.thickness_per_depth * z;
+}
+
+fn exit_distance(p: vec3<f32>, r: vec3<f32>, d: vec2<f32>, t: f32, proj: Projection) -> f32 {
+    let z0 = -p.z;
+    let a = d.x * p.x - d.y * p.y;
+    let b = d.x * r.x - d.y * r.y;
+    let den = focal_px(proj) * (b * z0 + a * r.z) + t * z0 * r.z;
+    if (!(den > 0.0)) {
+        return F32_MAX;
+    }
+    return t * z0 * z0 / den;
 }
 
 // ---- ssro_core::envmap --------------------------------------------------------------

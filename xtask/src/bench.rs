@@ -503,6 +503,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
+                series_right: vec![],
+                y_right_label: String::new(),
                 series: vec![
                     series(
                         "CPU SSRO",
@@ -539,6 +541,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
+                series_right: vec![],
+                y_right_label: String::new(),
                 series: vec![
                     series(
                         "CPU SSRO",
@@ -575,6 +579,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
+                series_right: vec![],
+                y_right_label: String::new(),
                 series: vec![
                     series(
                         "CPU SSRO",

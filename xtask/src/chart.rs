@@ -19,6 +19,9 @@ pub struct Chart {
     pub log_x: bool,
     pub log_y: bool,
     pub series: Vec<Series>,
+    /// Series on a second, linear y axis at the right (empty for none).
+    pub series_right: Vec<Series>,
+    pub y_right_label: String,
 }
 
 /// Distinct, colour-blind-friendly line colours.
@@ -205,6 +208,76 @@ impl Chart {
                 4,
             );
             text(&mut img, (W - R + 46) as i64, ly, &s.name, black, 1);
+        }
+        if !self.series_right.is_empty() {
+            let rp: Vec<f64> = self
+                .series_right
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+                .filter(|v| v.is_finite())
+                .collect();
+            let (r0, r1) = (
+                0.0f64,
+                rp.iter().copied().fold(0.0, f64::max).max(1e-9) * 1.08,
+            );
+            let ry = |y: f64| (H - B) as f64 - (y - r0) / (r1 - r0) * ph;
+            let xr = (W - R) as f64;
+            line(&mut img, (xr, T as f64), (xr, (H - B) as f64), black, 2);
+            for k in 0..=5 {
+                let v = r0 + (r1 - r0) * k as f64 / 5.0;
+                text(
+                    &mut img,
+                    xr as i64 + 6,
+                    ry(v) as i64 - 4,
+                    &fmt_tick(v),
+                    [60, 60, 60],
+                    1,
+                );
+            }
+            for (k, s) in self.series_right.iter().enumerate() {
+                let mut prev: Option<(f64, f64)> = None;
+                for &(x, y) in s
+                    .points
+                    .iter()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                {
+                    let p = (sx(x), ry(y));
+                    if let Some(q) = prev {
+                        // Dashed: every other 8-pixel stretch.
+                        let n = ((p.0 - q.0).hypot(p.1 - q.1) / 8.0).max(1.0) as usize;
+                        for i in (0..n).step_by(2) {
+                            let (a, b) =
+                                (i as f64 / n as f64, ((i + 1) as f64 / n as f64).min(1.0));
+                            line(
+                                &mut img,
+                                (q.0 + (p.0 - q.0) * a, q.1 + (p.1 - q.1) * a),
+                                (q.0 + (p.0 - q.0) * b, q.1 + (p.1 - q.1) * b),
+                                s.color,
+                                3,
+                            );
+                        }
+                    }
+                    line(&mut img, (p.0 - 4.0, p.1), (p.0 + 4.0, p.1), s.color, 5);
+                    prev = Some(p);
+                }
+                let ly = T as i64 + 10 + 22 * (self.series.len() + k) as i64;
+                line(
+                    &mut img,
+                    ((W - R + 45) as f64, ly as f64 + 4.0),
+                    ((W - R + 60) as f64, ly as f64 + 4.0),
+                    s.color,
+                    4,
+                );
+                text(&mut img, (W - R + 64) as i64, ly, &s.name, black, 1);
+            }
+            text(
+                &mut img,
+                (W - R) as i64 - 20,
+                (T - 18) as i64,
+                &format!("{} (dashed, right)", self.y_right_label),
+                black,
+                1,
+            );
         }
         text(&mut img, L as i64, 15, &self.title, black, 2);
         let xl = format!("{}{}", self.x_label, if self.log_x { " (log)" } else { "" });

@@ -53,6 +53,15 @@ pub struct SceneArgs {
     /// Seed of the jitter hash.
     #[arg(long, default_value_t = 0)]
     pub seed: u32,
+    /// Thickness of every depth sample in world units (default: infinite, the paper's).
+    #[arg(long)]
+    pub thickness: Option<f32>,
+    /// Part of the thickness proportional to depth (e.g. 0.1: a tenth of the depth).
+    #[arg(long, default_value_t = 0.0)]
+    pub thickness_per_depth: f32,
+    /// What a ray that leaves the image means: visible (the paper) or fade.
+    #[arg(long, value_enum, default_value = "visible")]
+    pub edge: EdgeArg,
     /// Add a large mirror floor under the scene's bounds (for models without one).
     #[arg(long)]
     pub floor: bool,
@@ -63,6 +72,15 @@ pub struct SceneArgs {
     /// Exposure applied before tone mapping `color.png`.
     #[arg(long, default_value_t = 1.0)]
     pub exposure: f32,
+}
+
+/// `--edge` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EdgeArg {
+    /// Visible, as in the paper.
+    Visible,
+    /// Occluded when leaving the image with over half the radius ahead.
+    Fade,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -149,6 +167,16 @@ impl SceneArgs {
             bias_deg: self.bias,
             jitter: self.jitter,
             seed: self.seed,
+            thickness: match self.thickness {
+                Some(t) => t,
+                None if self.thickness_per_depth > 0.0 => 0.0,
+                None => f32::INFINITY,
+            },
+            thickness_per_depth: self.thickness_per_depth,
+            edge: match self.edge {
+                EdgeArg::Visible => ssro_core::EdgePolicy::Visible,
+                EdgeArg::Fade => ssro_core::EdgePolicy::Fade,
+            },
             ..SsroParams::default()
         };
         params.validate()?;

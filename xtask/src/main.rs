@@ -3,6 +3,7 @@
 //! - `render`: render a scene with a backend and write its images and numbers.
 //! - `compare`: both backends and the ray-traced reference on one scene, with diffs.
 //! - `conformance`: run the conformance suite and print its metrics per scene and backend.
+//! - `report`: SSRO's accuracy against ray tracing, paper vs improved variants, as HTML.
 //! - `bench`: SSRO's cost on both backends against the ray-traced reference, and its scaling.
 
 mod bench;
@@ -11,6 +12,7 @@ mod common;
 mod compare;
 mod conformance;
 mod render;
+mod report;
 
 use clap::{Parser, Subcommand};
 
@@ -33,6 +35,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Run the conformance suite and print its table of metrics.
     Conformance(conformance::ConformanceArgs),
+    /// Measure accuracy against the reference for every variant; write an HTML report.
+    Report(report::ReportArgs),
     /// Benchmark both backends and the reference; write bench.json, bench.md and charts.
     Bench(bench::BenchArgs),
 }
@@ -48,6 +52,7 @@ fn main() {
         Command::Compare(args) => compare::run(&args),
         Command::Conformance(args) => conformance::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Report(args) => report::run(&args),
     };
     if let Err(e) = result {
         // One clear line, then a non-zero exit.

@@ -1,16 +1,20 @@
 //! The conformance suite: every case, every test kind, one test per backend.
 //!
 //! - `spec`: the backend's SSRO pass on the gold G-buffer against the core functions
-//!   evaluated serially. Mismatches must each be within float margin of flipping
+//!   evaluated serially, for the paper's parameters and each improvement (thickness,
+//!   edge policy, jitter). Mismatches must each be within float margin of flipping
 //!   (`ssro_core::ssro::Criticality`), and at most 0.01% of pixels.
 //! - `reference`: the backend's own frame against the ray-traced reference; printed, and
 //!   no worse than `testdata/conformance-baseline.json`.
+//! - `denoise`: the edge-aware filter against the core function evaluated serially.
 //! - `frame` (GPU only; the CPU is the gold standard): the GPU's own G-buffer, visibility
 //!   and colour against the CPU's.
 
 use ssro_conformance::diff::{check, grey_to_rgb, DiffOptions};
 use ssro_conformance::run::{self, Backend};
 use ssro_conformance::{cases, conformance_test};
+use ssro_core::ssro::{denoise_pixel, DenoiseParams};
+use ssro_core::{EdgePolicy, SsroConstants, SsroParams};
 
 /// The case, or `None` with a message when its shared data is missing.
 fn case(name: &str) -> Option<ssro_conformance::Case> {
@@ -29,44 +33,115 @@ fn tag(b: Backend) -> &'static str {
     }
 }
 
+/// The parameter variants every backend must compute alike: the paper's, and each
+/// improvement of `cargo xtask report` (thickness, edge policy, jitter).
+fn variants(base: &SsroParams) -> Vec<(&'static str, SsroParams)> {
+    vec![
+        ("paper", *base),
+        (
+            "thickness",
+            SsroParams {
+                thickness: 0.0,
+                thickness_per_depth: 0.1,
+                ..*base
+            },
+        ),
+        (
+            "edge",
+            SsroParams {
+                edge: EdgePolicy::Fade,
+                ..*base
+            },
+        ),
+        (
+            "jitter",
+            SsroParams {
+                jitter: true,
+                seed: 7,
+                ..*base
+            },
+        ),
+    ]
+}
+
 fn check_spec(backend: Backend, name: &str) {
     let Some(c) = case(name) else { return };
     let gold = run::gold(&c).unwrap();
-    let spec = run::spec(&gold.gbuffer, &gold.constants);
-    let Some(got) = run::ssro_with(backend, &gold.gbuffer, &gold.constants).unwrap() else {
-        return;
+    let g = &gold.gbuffer;
+    for (variant, params) in variants(&gold.prepared.params) {
+        let k = SsroConstants::new(&params, &gold.prepared.camera.projection()).unwrap();
+        let spec = run::spec(g, &k);
+        let Some(got) = run::ssro_with(backend, g, &k).unwrap() else {
+            return;
+        };
+        let m = run::mismatches(&spec, &got, g, &k);
+        eprintln!(
+            "{name}/{}/{variant}: {} of {} pixels differ from the spec ({:.5}%), {} unexplained",
+            tag(backend),
+            m.count,
+            spec.data.len(),
+            100.0 * m.fraction,
+            m.unexplained.len()
+        );
+        if variant == "paper" {
+            run::record_metric(
+                name,
+                backend,
+                "spec",
+                &serde_json::json!({ "mismatch": m.fraction, "unexplained": m.unexplained.len() }),
+            );
+        }
+        let (w, h) = (spec.width, spec.height);
+        let report = check(
+            &format!("{name}-spec-{variant}-{}", tag(backend)),
+            &grey_to_rgb(w, h, &spec.data),
+            &grey_to_rgb(w, h, &got.data),
+            DiffOptions {
+                tolerance: 0,
+                budget: 1e-4,
+            },
+        );
+        assert!(
+            m.unexplained.is_empty(),
+            "{variant}: mismatches beyond float margin at {:?}",
+            &m.unexplained[..m.unexplained.len().min(10)]
+        );
+        report.unwrap();
+    }
+}
+
+/// The denoise filter against `ssro_core::ssro::denoise_pixel` evaluated serially.
+fn check_denoise(backend: Backend, name: &str) {
+    let Some(c) = case(name) else { return };
+    let gold = run::gold(&c).unwrap();
+    let g = &gold.gbuffer;
+    let p = DenoiseParams::default();
+    let spec: Vec<f32> = (0..g.len() as u32)
+        .map(|i| denoise_pixel(i % g.width, i / g.width, &gold.visibility.data, g, &p))
+        .collect();
+    let got = match backend {
+        Backend::Cpu => ssro_cpu::denoise(g, &gold.visibility, &p).unwrap(),
+        Backend::Gpu => {
+            let Some(ctx) = run::gpu() else { return };
+            let pass = ssro_gpu::DenoisePass::new(&ctx.device).unwrap();
+            ssro_gpu::denoise_on_gbuffer(ctx, &pass, g, &gold.visibility, &p).unwrap()
+        }
     };
-    let m = run::mismatches(&spec, &got, &gold.gbuffer, &gold.constants);
+    let worst = spec
+        .iter()
+        .zip(&got)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
     eprintln!(
-        "{name}/{}: {} of {} pixels differ from the spec ({:.5}%), {} unexplained",
-        tag(backend),
-        m.count,
-        spec.data.len(),
-        100.0 * m.fraction,
-        m.unexplained.len()
+        "{name}/{}: denoise differs from the spec by at most {worst:.2e}",
+        tag(backend)
     );
-    run::record_metric(
-        name,
-        backend,
-        "spec",
-        &serde_json::json!({ "mismatch": m.fraction, "unexplained": m.unexplained.len() }),
-    );
-    let (w, h) = (spec.width, spec.height);
-    let report = check(
-        &format!("{name}-spec-{}", tag(backend)),
-        &grey_to_rgb(w, h, &spec.data),
-        &grey_to_rgb(w, h, &got.data),
-        DiffOptions {
-            tolerance: 0,
-            budget: 1e-4,
-        },
-    );
+    // Same formulas; only the order of a few float operations may differ on a GPU.
+    assert!(worst <= 1e-4, "denoise differs by {worst}");
     assert!(
-        m.unexplained.is_empty(),
-        "mismatches beyond float margin at {:?}",
-        &m.unexplained[..m.unexplained.len().min(10)]
+        spec.iter().any(|v| *v > 0.0 && *v < 1.0),
+        "the filter grades something"
     );
-    report.unwrap();
 }
 
 fn check_reference(backend: Backend, name: &str) {
@@ -191,6 +266,7 @@ macro_rules! suite {
                 conformance_test!(spec, [cpu, gpu], |b| check_spec(b, $name));
                 conformance_test!(reference, [cpu, gpu], |b| check_reference(b, $name));
                 conformance_test!(frame, [gpu], |b| check_frame(b, $name));
+                conformance_test!(denoise, [cpu, gpu], |b| check_denoise(b, $name));
             }
         )*
     };

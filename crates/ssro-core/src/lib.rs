@@ -23,7 +23,7 @@ pub use camera::{Camera, Projection};
 pub use envmap::{EnvMap, Sh9};
 pub use error::{Error, Result};
 pub use gbuffer::GBuffer;
-pub use params::{SsroConstants, SsroParams};
+pub use params::{EdgePolicy, SsroConstants, SsroParams};
 pub use scene::{Material, Mesh, Scene, SceneCamera};
 pub use ssro::Visibility;
 

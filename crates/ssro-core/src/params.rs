@@ -24,7 +24,8 @@ pub struct SsroParams {
     pub max_samples: u32,
     /// World-space occlusion radius `R`: a sample farther than this from the
     /// surface point does not block (DESIGN.md section 3.6). `f32::INFINITY`
-    /// gives the paper's unbounded test.
+    /// gives the paper's unbounded test (written `"inf"` in JSON).
+    #[serde(with = "maybe_infinite")]
     pub radius: f32,
     /// Angular bias in degrees against self-occlusion on tessellated curved
     /// surfaces: a sample blocks only if its angle to the normal is below
@@ -37,6 +38,29 @@ pub struct SsroParams {
     pub seed: u32,
     /// Linear RGB used where the reflection is occluded (the paper's DARK colour).
     pub dark: [f32; 3],
+    /// Thickness of every depth sample, in world units: a sample blocks only if the
+    /// reflection ray passes behind its surface but not behind `z + thickness +
+    /// thickness_per_depth * z` (each sample is a slab, not the paper's infinitely deep
+    /// height field). `f32::INFINITY` (the default) is the paper's model.
+    #[serde(with = "maybe_infinite")]
+    pub thickness: f32,
+    /// Part of the thickness proportional to the sample's linear depth (0 by default).
+    pub thickness_per_depth: f32,
+    /// What a march that leaves the image before its radius is used up means.
+    pub edge: EdgePolicy,
+}
+
+/// What a march that leaves the image means: the screen cannot say what lies beyond it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EdgePolicy {
+    /// Visible, as in the paper: nothing on screen blocked the ray.
+    #[default]
+    Visible,
+    /// Occluded when the ray leaves the image with more than half of its radius still
+    /// ahead (measured along the ray in world units); visible otherwise. With an infinite
+    /// radius every ray that leaves the image is occluded.
+    Fade,
 }
 
 impl Default for SsroParams {
@@ -49,6 +73,9 @@ impl Default for SsroParams {
             jitter: false,
             seed: 0,
             dark: [0.0, 0.0, 0.0],
+            thickness: f32::INFINITY,
+            thickness_per_depth: 0.0,
+            edge: EdgePolicy::Visible,
         }
     }
 }
@@ -78,6 +105,24 @@ impl SsroParams {
             return Err(Error::param(
                 "bias",
                 format!("{} degrees is outside [0, 90)", self.bias_deg),
+            ));
+        }
+        if !(self.thickness >= 0.0) {
+            return Err(Error::param(
+                "thickness",
+                format!("{} must be >= 0 (infinity allowed)", self.thickness),
+            ));
+        }
+        if !(self.thickness_per_depth >= 0.0 && self.thickness_per_depth.is_finite()) {
+            return Err(Error::param(
+                "thickness_per_depth",
+                format!("{} must be finite and >= 0", self.thickness_per_depth),
+            ));
+        }
+        if self.thickness == 0.0 && self.thickness_per_depth == 0.0 {
+            return Err(Error::param(
+                "thickness",
+                "a zero thickness with no part per depth blocks nothing",
             ));
         }
         if !self.dark.iter().all(|c| c.is_finite() && *c >= 0.0) {
@@ -125,12 +170,12 @@ pub struct SsroConstants {
     pub cos_margin: f32,
     /// `sin(m)`.
     pub sin_margin: f32,
-    /// Padding to the 16-byte alignment of `dark`.
-    pub _pad0: u32,
-    /// Padding.
-    pub _pad1: u32,
-    /// Padding.
-    pub _pad2: u32,
+    /// Sample thickness; `f32::MAX` for the paper's infinite height field.
+    pub thickness: f32,
+    /// Thickness per unit of linear depth.
+    pub thickness_per_depth: f32,
+    /// 0: [`EdgePolicy::Visible`], 1: [`EdgePolicy::Fade`].
+    pub edge: u32,
     /// DARK colour in linear RGB; `w` is unused.
     pub dark: [f32; 4],
 }
@@ -156,9 +201,9 @@ impl SsroConstants {
             seed: params.seed,
             cos_margin: margin.cos(),
             sin_margin: margin.sin(),
-            _pad0: 0,
-            _pad1: 0,
-            _pad2: 0,
+            thickness: params.thickness.min(f32::MAX),
+            thickness_per_depth: params.thickness_per_depth,
+            edge: params.edge as u32,
             dark: [params.dark[0], params.dark[1], params.dark[2], 0.0],
         })
     }
@@ -170,6 +215,41 @@ impl SsroConstants {
             height: self.height,
             tx: self.tx,
             ty: self.ty,
+        }
+    }
+}
+
+/// JSON has no infinity: an infinite `f32` is written as the string `"inf"` and read back
+/// from it (or from `null`, which is what a plain serializer would have written).
+mod maybe_infinite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f32, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f32(*v)
+        } else if *v > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            Err(serde::ser::Error::custom(format!("{v} cannot be written")))
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f32),
+        Text(String),
+        Null(()),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f32, D::Error> {
+        match Repr::deserialize(d)? {
+            Repr::Number(v) => Ok(v),
+            Repr::Text(t) if t == "inf" || t == "infinity" => Ok(f32::INFINITY),
+            Repr::Null(()) => Ok(f32::INFINITY),
+            Repr::Text(t) => Err(serde::de::Error::custom(format!(
+                "`{t}` is not a number or \"inf\""
+            ))),
         }
     }
 }

@@ -326,9 +326,14 @@ pub trait MarchObserver {
     /// Sample position `q` (continuous pixels) is about to be read.
     #[inline(always)]
     fn position(&mut self, _q: Vec2) {}
-    /// A sample with a surface was tested: `w = P_i - P`.
+    /// A sample with a surface was tested: `w = P_i - P` (and again for the back of its
+    /// slab when it blocked and has a thickness, with an infinite radius).
     #[inline(always)]
     fn tested(&mut self, _n: Vec3, _w: Vec3, _cos_t: f32, _radius: f32) {}
+    /// The march left the image `distance` along the ray, compared with `threshold`
+    /// ([`crate::EdgePolicy::Fade`] only).
+    #[inline(always)]
+    fn exit(&mut self, _distance: f32, _threshold: f32) {}
 }
 
 impl MarchObserver for () {}
@@ -371,6 +376,19 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         obs.position(q);
         let t = q.floor();
         if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
+            if c.edge == 1 {
+                let dist = exit_distance(
+                    p,
+                    reflection_dir(p, n),
+                    d,
+                    (i as f32 + j) * c.step_px,
+                    &c.projection(),
+                );
+                obs.exit(dist, 0.5 * c.radius);
+                if dist < 0.5 * c.radius {
+                    return Visibility::Occluded;
+                }
+            }
             break;
         }
         let (tx, ty) = (t.x as u32, t.y as u32);
@@ -384,10 +402,43 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         let wv = reconstruct_with(rays, tx, ty, zi) - p;
         obs.tested(n, wv, cos_t, c.radius);
         if is_blocked(n, wv, cos_t, c.radius) {
+            if c.thickness < f32::MAX || c.thickness_per_depth > 0.0 {
+                // Behind the slab's back as well: the ray passed behind the sample.
+                let back = reconstruct_with(rays, tx, ty, slab_back_depth(zi, c)) - p;
+                obs.tested(n, back, cos_t, f32::MAX);
+                if is_blocked(n, back, cos_t, f32::MAX) {
+                    continue;
+                }
+            }
             return Visibility::Occluded;
         }
     }
     Visibility::Visible
+}
+
+/// Linear depth of the back of the slab a depth sample at `z` stands for:
+/// `z + thickness + thickness_per_depth * z` ([`SsroParams::thickness`](crate::SsroParams)).
+#[inline]
+pub fn slab_back_depth(z: f32, c: &SsroConstants) -> f32 {
+    z + c.thickness + c.thickness_per_depth * z
+}
+
+/// How far along the reflection ray `p + l r` the ray has come when its projection is `t`
+/// pixels along the screen direction `d` from `p`'s: the projection of a ray is a
+/// projective map of `l`, `t = f l (B z0 + A r_z) / (z0 (z0 - l r_z))`, solved for `l`
+/// (`A`, `B`: `p` and `r` dotted with `d` in screen axes, `z0` the depth of `p`).
+/// Infinite when the ray never gets that far on screen (it reaches its vanishing point
+/// first).
+#[inline]
+pub fn exit_distance(p: Vec3, r: Vec3, d: Vec2, t: f32, proj: &Projection) -> f32 {
+    let z0 = -p.z;
+    let a = d.x * p.x - d.y * p.y;
+    let b = d.x * r.x - d.y * r.y;
+    let den = proj.focal_px() * (b * z0 + a * r.z) + t * z0 * r.z;
+    if !(den > 0.0) {
+        return f32::INFINITY;
+    }
+    t * z0 * z0 / den
 }
 
 /// The length [`march_direction`] compares with [`MIN_MARCH_DIR`].
@@ -560,6 +611,11 @@ pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstant
                 self.k.cosine = self.k.cosine.min(blocked_margin(n, w, cos_t).abs());
             }
         }
+        fn exit(&mut self, distance: f32, threshold: f32) {
+            if threshold < f32::MAX {
+                self.k.radius = self.k.radius.min((distance - threshold).abs() / threshold);
+            }
+        }
     }
     let mut watch = Watch {
         k: Criticality {
@@ -572,4 +628,87 @@ pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstant
     };
     march(x, y, depth, normal, c, &c.projection(), &mut watch);
     watch.k
+}
+
+/// Settings of the edge-aware denoise filter of a binary visibility map (jitter's
+/// companion): a square window of surface pixels weighted by depth and normal
+/// similarity, giving a graded visibility in [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DenoiseParams {
+    /// Window half-size in pixels (the window is `2r+1` wide).
+    pub radius_px: u32,
+    /// Depth tolerance relative to the centre depth: neighbours farther than
+    /// `sigma_depth * z` in depth get no weight.
+    pub sigma_depth: f32,
+    /// The normal weight is `max(0, n_c . n_j)` squared this many times (3: power 8).
+    pub normal_squarings: u32,
+}
+
+impl Default for DenoiseParams {
+    fn default() -> Self {
+        DenoiseParams {
+            radius_px: 2,
+            sigma_depth: 0.02,
+            normal_squarings: 3,
+        }
+    }
+}
+
+/// Graded value stored for pixels without a surface.
+pub const GRADED_NO_SURFACE: f32 = -1.0;
+
+/// Weight of neighbour `j` for centre `c` in [`denoise_pixel`]: `(1 - dz^2)^2` for the
+/// relative depth difference `dz` (0 beyond 1), times the repeatedly squared normal
+/// agreement. No transcendental functions, so it costs little per tap.
+#[inline]
+pub fn denoise_weight(z_c: f32, n_c: Vec3, z_j: f32, n_j: Vec3, p: &DenoiseParams) -> f32 {
+    let dz = (z_j - z_c) / (p.sigma_depth * z_c);
+    let wz = (1.0 - dz * dz).max(0.0);
+    let mut wn = n_c.dot(n_j).max(0.0);
+    for _ in 0..p.normal_squarings {
+        wn *= wn;
+    }
+    wz * wz * wn
+}
+
+/// The denoised, graded visibility of pixel `(x, y)`: the weighted mean of the binary
+/// visibility (1 visible, 0 occluded) of the surface pixels in its window.
+pub fn denoise_pixel(x: u32, y: u32, vis: &[u8], g: &crate::GBuffer, p: &DenoiseParams) -> f32 {
+    let (width, height, depth, normal) = (g.width, g.height, &g.depth, &g.normal);
+    let i = (y * width + x) as usize;
+    let z_c = depth[i];
+    if !(z_c > NO_SURFACE) {
+        return GRADED_NO_SURFACE;
+    }
+    let n_c = normal[i].normalize();
+    let r = p.radius_px as i64;
+    let (mut sum, mut wsum) = (0.0f32, 0.0f32);
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let (xx, yy) = (x as i64 + dx, y as i64 + dy);
+            if xx < 0 || yy < 0 || xx >= width as i64 || yy >= height as i64 {
+                continue;
+            }
+            let j = (yy as u32 * width + xx as u32) as usize;
+            let z_j = depth[j];
+            if !(z_j > NO_SURFACE) {
+                continue;
+            }
+            let wgt = denoise_weight(z_c, n_c, z_j, normal[j].normalize(), p);
+            let v = if vis[j] == Visibility::Visible.code() {
+                1.0
+            } else {
+                0.0
+            };
+            sum += wgt * v;
+            wsum += wgt;
+        }
+    }
+    if wsum > 0.0 {
+        sum / wsum
+    } else if vis[i] == Visibility::Visible.code() {
+        1.0
+    } else {
+        0.0
+    }
 }

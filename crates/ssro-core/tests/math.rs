@@ -485,3 +485,139 @@ fn the_march_limit_never_cuts_a_sample_that_could_lie_within_the_radius() {
         "the bound applies often enough to be tested: {bounded}"
     );
 }
+
+#[test]
+fn a_thin_slab_lets_the_ray_pass_behind_it_and_a_thick_one_does_not() {
+    // The set-up of `a_sample_at_the_own_pixel_or_without_surface_never_blocks`: a nearer
+    // sample one pixel to the right blocks with the paper's infinitely deep samples.
+    let proj = Projection::new(16, 16, 45.0);
+    let mut g = GBuffer::empty(16, 16).unwrap();
+    let i0 = 8 * 16;
+    g.depth[i0] = 5.0;
+    g.normal[i0] = Vec3::new(0.7, 0.0, 0.7).normalize();
+    g.depth[i0 + 1] = 4.0;
+    g.normal[i0 + 1] = Vec3::Z;
+    let run = |thickness: f32, per_depth: f32| {
+        let p = SsroParams {
+            step_px: 0.25,
+            thickness,
+            thickness_per_depth: per_depth,
+            ..Default::default()
+        };
+        visibility(
+            0,
+            8,
+            &g.depth,
+            g.normal[i0],
+            &SsroConstants::new(&p, &proj).unwrap(),
+        )
+    };
+    assert_eq!(
+        run(f32::INFINITY, 0.0),
+        Visibility::Occluded,
+        "paper: infinitely deep"
+    );
+    assert_eq!(
+        run(10.0, 0.0),
+        Visibility::Occluded,
+        "a slab deeper than the gap still blocks"
+    );
+    assert_eq!(
+        run(1e-3, 0.0),
+        Visibility::Visible,
+        "the ray passes behind a thin slab"
+    );
+    assert_eq!(
+        run(0.0, 1e-4),
+        Visibility::Visible,
+        "thickness per depth works alike"
+    );
+    assert!(
+        SsroParams {
+            thickness: 0.0,
+            ..Default::default()
+        }
+        .validate()
+        .is_err(),
+        "zero thickness blocks nothing"
+    );
+}
+
+#[test]
+fn the_fade_edge_policy_occludes_rays_that_leave_the_image_early() {
+    // A mirror wall turned 45 degrees about the vertical, straight ahead: its reflection
+    // runs parallel to the image plane, so every march leaves the image at the right.
+    let proj = Projection::new(160, 120, 60.0);
+    let n = Vec3::new(1.0, 0.0, 1.0).normalize();
+    let mut g = GBuffer::empty(160, 120).unwrap();
+    for y in 0..120 {
+        for x in 0..160 {
+            let dir = reconstruct(x, y, 1.0, &proj);
+            // The plane n . P = -6 (through (0, 0, -6 sqrt 2)) met at depth z: z n.dir = -6.
+            let z = -6.0 / n.dot(dir);
+            if z > 0.0 {
+                let i = (y * 160 + x) as usize;
+                g.depth[i] = z;
+                g.normal[i] = n;
+                g.material[i] = 0;
+            }
+        }
+    }
+    let count = |edge, radius| {
+        let c = SsroConstants::new(
+            &SsroParams {
+                edge,
+                radius,
+                step_px: 2.0,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
+        run(&g, &c)
+            .iter()
+            .filter(|v| **v == Visibility::Occluded)
+            .count()
+    };
+    let wall = g.depth.iter().filter(|z| **z > 0.0).count();
+    assert!(wall > 10_000);
+    assert_eq!(
+        count(ssro_core::EdgePolicy::Visible, f32::INFINITY),
+        0,
+        "a flat mirror blocks nothing"
+    );
+    // With an infinite radius every ray leaves the image too early: all occluded.
+    assert_eq!(count(ssro_core::EdgePolicy::Fade, f32::INFINITY), wall);
+    // With a finite radius, only those that leave within half of it: the right side.
+    let some = count(ssro_core::EdgePolicy::Fade, 8.0);
+    assert!(some > 100 && some < wall, "{some} of {wall}");
+}
+
+#[test]
+fn exit_distance_measures_along_the_ray() {
+    let proj = Projection::new(200, 100, 60.0);
+    let mut rng = Lcg(11);
+    for _ in 0..200 {
+        let p = reconstruct(
+            (rng.next() * 200.0) as u32,
+            (rng.next() * 100.0) as u32,
+            rng.range(1.0, 20.0),
+            &proj,
+        );
+        let n = rng.unit();
+        if n.dot((-p).normalize()) < 0.1 {
+            continue;
+        }
+        let (r, Some(d)) = (reflection_dir(p, n), march_direction(p, n)) else {
+            continue;
+        };
+        // Walk l along the ray, project, and recover l from the screen distance.
+        let l = rng.range(0.1, 3.0);
+        if -(p + r * l).z < 0.5 {
+            continue;
+        }
+        let t = (project(p + r * l, &proj) - project(p, &proj)).dot(d);
+        let got = exit_distance(p, r, d, t, &proj);
+        assert!((got - l).abs() < 2e-3 * l.max(1.0), "l {l}: got {got}");
+    }
+}

@@ -10,6 +10,7 @@
 //! - [`ssro_pass`]: screen-space reflection occlusion over any G-buffer, calling
 //!   [`ssro_core::ssro::visibility`] per pixel. Usable alone with your own depth and normals.
 //! - [`composite`]: the shading of DESIGN.md section 4 into linear RGB.
+//! - [`denoise`]: the edge-aware filter that turns jittered binary visibility into graded.
 //! - [`reference_visibility`]: the ground truth, every surface pixel's reflection ray
 //!   traced through the BVH with `tmax` = the occlusion radius, any hit.
 //!
@@ -20,4 +21,4 @@ mod bvh;
 mod passes;
 
 pub use bvh::SceneBvh;
-pub use passes::{composite, reference_visibility, render_gbuffer, ssro_pass, Progress};
+pub use passes::{composite, denoise, reference_visibility, render_gbuffer, ssro_pass, Progress};

@@ -196,3 +196,27 @@ pub fn reference_visibility(
         data,
     })
 }
+
+/// The edge-aware denoise of a binary visibility map into graded visibility in [0, 1]
+/// ([`ssro::denoise_pixel`] per pixel; [`ssro::GRADED_NO_SURFACE`] where empty).
+pub fn denoise(g: &GBuffer, vis: &VisibilityMap, params: &ssro::DenoiseParams) -> Result<Vec<f32>> {
+    if (vis.width, vis.height) != (g.width, g.height) {
+        return Err(Error::SizeMismatch(
+            "visibility and G-buffer sizes differ".into(),
+        ));
+    }
+    if params.radius_px > 64 || !(params.sigma_depth > 0.0) || params.normal_squarings > 8 {
+        return Err(Error::param(
+            "denoise",
+            format!("{params:?}: need radius <= 64, sigma > 0, squarings <= 8"),
+        ));
+    }
+    let w = g.width as usize;
+    let mut out = vec![0.0f32; g.len()];
+    out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, o) in row.iter_mut().enumerate() {
+            *o = ssro::denoise_pixel(x as u32, y as u32, &vis.data, g, params);
+        }
+    });
+    Ok(out)
+}

@@ -18,6 +18,7 @@
 
 mod composite;
 mod context;
+mod denoise;
 mod error;
 mod gbuffer;
 mod renderer;
@@ -28,6 +29,7 @@ mod textures;
 
 pub use composite::{CompositeInputs, CompositePass};
 pub use context::GpuContext;
+pub use denoise::{denoise_on_gbuffer, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
 pub use gbuffer::{GBufferPass, GBufferTargets, GpuMesh};
 pub use renderer::{Frame, FrameTimings, Renderer};

@@ -10,10 +10,13 @@ pub const SSRO: &str = include_str!("../../../shaders/ssro.wgsl");
 pub const GBUFFER: &str = include_str!("../../../shaders/gbuffer.wgsl");
 /// The composite compute pass.
 pub const COMPOSITE: &str = include_str!("../../../shaders/composite.wgsl");
+/// The edge-aware denoise pass.
+pub const DENOISE: &str = include_str!("../../../shaders/denoise.wgsl");
 
 /// Every pass as `(name, full module source)`.
-pub fn modules() -> [(&'static str, String); 3] {
+pub fn modules() -> [(&'static str, String); 4] {
     [
+        ("denoise", DENOISE.to_owned()),
         ("ssro", format!("{COMMON}\n{SSRO}")),
         ("gbuffer", GBUFFER.to_owned()),
         ("composite", format!("{COMMON}\n{COMPOSITE}")),

@@ -78,9 +78,12 @@ fn ssro_constants_have_the_same_layout_in_wgsl_and_rust() {
         ("seed", offset_of!(SsroConstants, seed)),
         ("cos_margin", offset_of!(SsroConstants, cos_margin)),
         ("sin_margin", offset_of!(SsroConstants, sin_margin)),
-        ("_pad0", offset_of!(SsroConstants, _pad0)),
-        ("_pad1", offset_of!(SsroConstants, _pad1)),
-        ("_pad2", offset_of!(SsroConstants, _pad2)),
+        ("thickness", offset_of!(SsroConstants, thickness)),
+        (
+            "thickness_per_depth",
+            offset_of!(SsroConstants, thickness_per_depth),
+        ),
+        ("edge", offset_of!(SsroConstants, edge)),
         ("dark", offset_of!(SsroConstants, dark)),
     ];
     let rust: Vec<(String, u32)> = rust
@@ -135,6 +138,8 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "pcg_hash",
         "start_offset",
         "march_limit",
+        "slab_back_depth",
+        "exit_distance",
         "visibility",
         "env_uv",
         "sh9_basis",

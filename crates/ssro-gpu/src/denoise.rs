@@ -1,0 +1,201 @@
+//! The edge-aware denoise pass (`denoise.wgsl`).
+
+use bytemuck::{Pod, Zeroable};
+use ssro_core::ssro::{DenoiseParams, VisibilityMap};
+use ssro_core::GBuffer;
+use wgpu::util::DeviceExt;
+
+use crate::error::scoped;
+use crate::textures::{read_texture, texture, write, UploadedGBuffer};
+use crate::{GpuContext, Result};
+
+/// `struct DenoiseUniform` in `denoise.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct DenoiseUniform {
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Window half-size.
+    pub radius_px: u32,
+    /// Relative depth sigma.
+    pub sigma_depth: f32,
+    /// Squarings of the normal weight.
+    pub normal_squarings: u32,
+    /// Padding.
+    pub _pad: [u32; 3],
+}
+
+/// The denoise compute pipeline.
+pub struct DenoisePass {
+    pipeline: wgpu::ComputePipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl DenoisePass {
+    /// Builds the pipeline on `device`.
+    pub fn new(device: &wgpu::Device) -> Result<Self> {
+        let module = crate::shaders::create(device, "denoise")?;
+        let tex = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        scoped(device, "denoise pipeline", || {
+            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("denoise"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    tex(1),
+                    tex(2),
+                    tex(3),
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 4,
+                        visibility: wgpu::ShaderStages::COMPUTE,
+                        ty: wgpu::BindingType::StorageTexture {
+                            access: wgpu::StorageTextureAccess::WriteOnly,
+                            format: wgpu::TextureFormat::R32Float,
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("denoise"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("denoise"),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some("denoise_main"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+            DenoisePass { pipeline, layout }
+        })
+    }
+
+    /// Records the filter of `visibility` (an `R32Float` texture of Visibility codes / 255,
+    /// as [`crate::SsroPass`] writes) into `output` (`R32Float`, storage).
+    pub fn record(
+        &self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        gbuffer: &UploadedGBuffer,
+        visibility: &wgpu::TextureView,
+        output: &wgpu::TextureView,
+        params: &DenoiseParams,
+    ) -> Result<()> {
+        let uniform = DenoiseUniform {
+            width: gbuffer.width,
+            height: gbuffer.height,
+            radius_px: params.radius_px,
+            sigma_depth: params.sigma_depth,
+            normal_squarings: params.normal_squarings,
+            _pad: [0; 3],
+        };
+        let d = gbuffer.depth.create_view(&Default::default());
+        let n = gbuffer.normal.create_view(&Default::default());
+        let bind_group = scoped(device, "denoise bind group", || {
+            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("denoise uniform"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let entries = [
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&d),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&n),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(visibility),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(output),
+                },
+            ];
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("denoise"),
+                layout: &self.layout,
+                entries: &entries,
+            })
+        })?;
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("denoise"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.dispatch_workgroups(gbuffer.width.div_ceil(8), gbuffer.height.div_ceil(8), 1);
+        Ok(())
+    }
+}
+
+/// Runs the GPU denoise on a CPU G-buffer and visibility map and reads the graded result.
+pub fn denoise_on_gbuffer(
+    ctx: &GpuContext,
+    pass: &DenoisePass,
+    g: &GBuffer,
+    vis: &VisibilityMap,
+    params: &DenoiseParams,
+) -> Result<Vec<f32>> {
+    let up = UploadedGBuffer::upload(ctx, g)?;
+    let usage = wgpu::TextureUsages::TEXTURE_BINDING
+        | wgpu::TextureUsages::COPY_DST
+        | wgpu::TextureUsages::STORAGE_BINDING
+        | wgpu::TextureUsages::COPY_SRC;
+    let vtex = texture(
+        ctx,
+        "visibility in",
+        g.width,
+        g.height,
+        wgpu::TextureFormat::R32Float,
+        usage,
+    );
+    let codes: Vec<f32> = vis.data.iter().map(|&c| c as f32 / 255.0).collect();
+    write(ctx, &vtex, bytemuck::cast_slice(&codes), 4);
+    let out = texture(
+        ctx,
+        "graded",
+        g.width,
+        g.height,
+        wgpu::TextureFormat::R32Float,
+        usage,
+    );
+    let (vv, ov) = (
+        vtex.create_view(&Default::default()),
+        out.create_view(&Default::default()),
+    );
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    pass.record(&ctx.device, &mut enc, &up, &vv, &ov, params)?;
+    ctx.queue.submit([enc.finish()]);
+    Ok(bytemuck::pod_collect_to_vec(&read_texture(ctx, &out, 4)?))
+}
