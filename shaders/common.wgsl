@@ -1,9 +1,10 @@
 // common.wgsl: the conventions and per-pixel functions of ssro, mirroring
 // crates/ssro-core/src/{ssro,envmap,shading}.rs function for function, name for name.
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
-// (linear depth, NO_SURFACE where empty), which `visibility` reads.
+// (linear depth, NO_SURFACE where empty) and `fn load_depth2(x: u32, y: u32) -> f32` (the
+// second depth layer, read only when c.layer2 is set), which `visibility` reads.
 
-// Same fields, order and layout as ssro_core::params::SsroConstants (80 bytes).
+// Same fields, order and layout as ssro_core::params::SsroConstants (96 bytes).
 struct SsroConstants {
     width: u32,
     height: u32,
@@ -22,6 +23,10 @@ struct SsroConstants {
     thickness_per_depth: f32,
     edge: u32,
     dark: vec4<f32>,
+    layer2: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // ssro_core::camera::Projection
@@ -208,9 +213,19 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
         let pi = reconstruct(tx, ty, zi, proj);
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
+            var back = F32_MAX;
             if (c.thickness < F32_MAX || c.thickness_per_depth > 0.0) {
-                let back = reconstruct(tx, ty, slab_back_depth(zi, c), proj) - p;
-                if (is_blocked(n, back, cos_t, F32_MAX)) {
+                back = slab_back_depth(zi, c);
+            }
+            if (c.layer2 != 0u) {
+                let z2 = load_depth2(tx, ty);
+                if (z2 > NO_SURFACE) {
+                    back = min(back, z2);
+                }
+            }
+            if (back < F32_MAX) {
+                let wb = reconstruct(tx, ty, back, proj) - p;
+                if (is_blocked(n, wb, cos_t, F32_MAX)) {
                     continue;
                 }
             }

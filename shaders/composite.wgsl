@@ -34,6 +34,11 @@ fn load_depth(x: u32, y: u32) -> f32 {
     return textureLoad(depth_tex, vec2<u32>(x, y), 0).r;
 }
 
+// The composite runs no march; `visibility` in common.wgsl needs the name.
+fn load_depth2(x: u32, y: u32) -> f32 {
+    return NO_SURFACE;
+}
+
 // EnvMap::texel: wrap in longitude, clamp in latitude.
 fn env_texel(x: i32, y: i32) -> vec3<f32> {
     let w = i32(u.env_width);

@@ -55,3 +55,28 @@ fn gbuffer_fs(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
     out.material = vec4<u32>(v.material, 0u, 0u, 0u);
     return out;
 }
+
+// ---- Depth peeling: the second layer ---------------------------------------------------
+
+// The first layer's linear depth, read by the peel pass only.
+@group(0) @binding(2) var first_depth: texture_2d<f32>;
+
+// ssro_cpu::PEEL_EPSILON: the second layer starts this far (relative) behind the first.
+const PEEL_EPSILON: f32 = 1e-4;
+
+struct PeelOut {
+    @location(0) depth: vec4<f32>,
+}
+
+// Keeps the nearest fragment behind the first layer: linear depth into an R32Float target.
+@fragment
+fn gbuffer_peel_fs(v: VertexOut) -> PeelOut {
+    let z1 = textureLoad(first_depth, vec2<i32>(floor(v.clip.xy)), 0).r;
+    let z = -v.view_pos.z;
+    if (!(z > z1 * (1.0 + PEEL_EPSILON))) {
+        discard;
+    }
+    var out: PeelOut;
+    out.depth = vec4<f32>(z, 0.0, 0.0, 0.0);
+    return out;
+}

@@ -30,6 +30,8 @@ struct InputDecode {
 @group(0) @binding(2) var depth_tex: texture_2d<f32>;
 @group(0) @binding(3) var normal_tex: texture_2d<f32>;
 @group(0) @binding(4) var out_visibility: texture_storage_2d<r32float, write>;
+// The second depth layer (linear, 0 = none); a 1x1 stand-in when c.layer2 is 0.
+@group(0) @binding(5) var depth2_tex: texture_2d<f32>;
 
 // Linear depth from a hardware depth value; NO_SURFACE at the cleared far plane.
 fn linearize_depth(d: f32, dec: InputDecode) -> f32 {
@@ -59,6 +61,10 @@ fn load_depth(x: u32, y: u32) -> f32 {
         return linearize_depth(raw, input);
     }
     return raw;
+}
+
+fn load_depth2(x: u32, y: u32) -> f32 {
+    return textureLoad(depth2_tex, vec2<u32>(x, y), 0).r;
 }
 
 fn load_normal(x: u32, y: u32) -> vec3<f32> {

@@ -125,6 +125,10 @@ impl Gpu {
             view_formats: &[],
         });
         let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+        let d2 = up
+            .depth2
+            .as_ref()
+            .map(|t| t.create_view(&Default::default()));
         let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
         let resolve = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: None,
@@ -152,6 +156,7 @@ impl Gpu {
                 depth: &views[0],
                 normal: &views[1],
                 output: &views[2],
+                depth2: d2.as_ref(),
             };
             self.pass
                 .record_timed(&ctx.device, &mut enc, &inputs, c, &decode, ts)?;
@@ -197,7 +202,15 @@ fn march_stats(g: &GBuffer, c: &SsroConstants) -> (MarchStats, u64, u64) {
     for y in 0..g.height {
         for x in 0..g.width {
             let i = (y * g.width + x) as usize;
-            match march(x, y, &g.depth, g.normal[i], c, &c.projection(), &mut s) {
+            match march(
+                x,
+                y,
+                ssro_core::ssro::DepthLayers::of(g),
+                g.normal[i],
+                c,
+                &c.projection(),
+                &mut s,
+            ) {
                 Visibility::NoSurface => {}
                 v => {
                     surface += 1;

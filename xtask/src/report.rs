@@ -43,10 +43,12 @@ struct Variant {
     edge: EdgePolicy,
     jitter: bool,
     denoise: bool,
+    second_layer: bool,
 }
 
 /// The variants, paper first. The thickness is 10% of the sample's depth: scale-free, so
-/// one setting serves every scene (chosen by looking at the built-in scenes).
+/// one setting serves every scene (the report's thickness sweep shows the alternatives).
+/// "best" is one combination for every case, chosen from these measurements.
 fn variants() -> Vec<Variant> {
     let v = |name, what, t: f32, edge, jitter, denoise| Variant {
         name,
@@ -55,6 +57,7 @@ fn variants() -> Vec<Variant> {
         edge,
         jitter,
         denoise,
+        second_layer: false,
     };
     vec![
         v("paper", "the paper's method: infinitely thick height field, plain start, visible at the image edge", 0.0, EdgePolicy::Visible, false, false),
@@ -62,7 +65,9 @@ fn variants() -> Vec<Variant> {
         v("edge", "rays leaving the image with over half their radius ahead count as occluded", 0.0, EdgePolicy::Fade, false, false),
         v("jitter+denoise", "hashed start offset, then the edge-aware 5x5 filter (graded; binary at 0.5)", 0.0, EdgePolicy::Visible, true, true),
         v("thickness+denoise", "thickness with jitter and the filter", 0.1, EdgePolicy::Visible, true, true),
-        v("best", "thickness alone: the best combination measured (see below)", 0.1, EdgePolicy::Visible, false, false),
+        Variant { second_layer: true, ..v("layer2", "the second depth layer (depth peeling) as the back of every sample", 0.0, EdgePolicy::Visible, false, false) },
+        Variant { second_layer: true, ..v("thickness+layer2", "thickness and the second layer, the nearer back wins", 0.1, EdgePolicy::Visible, false, false) },
+        Variant { second_layer: true, ..v("best", "the second depth layer alone: the best single combination measured here", 0.0, EdgePolicy::Visible, false, false) },
     ]
 }
 
@@ -99,6 +104,7 @@ fn params_of(base: &SsroParams, v: &Variant) -> SsroParams {
         thickness_per_depth: v.thickness_per_depth,
         edge: v.edge,
         jitter: v.jitter,
+        second_layer: v.second_layer,
         ..*base
     }
 }
@@ -236,7 +242,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     for c in &cases {
         let p: Prepared = c.prepare(w, h)?;
         let bvh = SceneBvh::build(&p.scene)?;
-        let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
+        let g = ssro_cpu::render_gbuffer_layers(&bvh, &p.camera, true, None)?;
         let t = Instant::now();
         let reference = ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
         let reference_ms = t.elapsed().as_secs_f64() * 1e3;

@@ -9,7 +9,7 @@ use anyhow::{anyhow, Result};
 use image::RgbImage;
 use serde::Serialize;
 use ssro_core::shading::tonemap;
-use ssro_core::ssro::{criticality, visibility, Visibility, VisibilityMap};
+use ssro_core::ssro::{criticality, visibility_with, DepthLayers, Visibility, VisibilityMap};
 use ssro_core::{GBuffer, SsroConstants};
 use ssro_cpu::SceneBvh;
 use ssro_gpu::GpuContext;
@@ -122,7 +122,7 @@ pub fn gold(case: &Case) -> Result<&'static Gold> {
         let bvh = SceneBvh::build(&prepared.scene)?;
         let cam = &prepared.camera;
         let constants = SsroConstants::new(&prepared.params, &cam.projection())?;
-        let gbuffer = ssro_cpu::render_gbuffer(&bvh, cam, None)?;
+        let gbuffer = ssro_cpu::render_gbuffer_layers(&bvh, cam, true, None)?;
         let t = Instant::now();
         let visibility = ssro_cpu::ssro_pass(&gbuffer, &constants)?;
         let ssro_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -176,7 +176,9 @@ pub fn gpu_frame(case: &Case) -> Result<Option<&'static GpuFrame>> {
     let g = gold(case)?;
     cached(&MAP, case.name, || {
         let r = ssro_gpu::Renderer::new(ctx, &g.prepared.scene, &g.prepared.env)?;
-        let f = r.render(ctx, &g.prepared.camera, &g.constants)?;
+        // Peel the second layer too, for comparison with the gold one; SSRO uses the
+        // paper's parameters.
+        let f = r.render_layers(ctx, &g.prepared.camera, &g.constants, true)?;
         Ok(GpuFrame {
             color: to_rgb8(&f.color, WIDTH, HEIGHT),
             gbuffer: f.gbuffer,
@@ -205,13 +207,16 @@ pub fn ssro_with(
     })
 }
 
-/// The specification: `ssro_core::ssro::visibility` evaluated pixel by pixel, serially.
+/// The specification: `ssro_core::ssro::visibility` (on both depth layers) evaluated
+/// pixel by pixel, serially, computing every pixel ray from the projection.
 pub fn spec(g: &GBuffer, c: &SsroConstants) -> VisibilityMap {
     let mut data = Vec::with_capacity(g.len());
     for y in 0..g.height {
         for x in 0..g.width {
             let i = (y * g.width + x) as usize;
-            data.push(visibility(x, y, &g.depth, g.normal[i], c).code());
+            data.push(
+                visibility_with(x, y, DepthLayers::of(g), g.normal[i], c, &c.projection()).code(),
+            );
         }
     }
     VisibilityMap {
@@ -252,7 +257,7 @@ pub fn mismatches(
         }
         m.count += 1;
         let (x, y) = (i as u32 % g.width, i as u32 / g.width);
-        if !criticality(x, y, &g.depth, g.normal[i], c).within(
+        if !criticality(x, y, DepthLayers::of(g), g.normal[i], c).within(
             MARGIN_COSINE,
             MARGIN_TEXEL,
             MARGIN_RADIUS,
@@ -277,6 +282,11 @@ pub struct FrameComparison {
     pub depth_max_rel: f64,
     /// Visibility agreement on pixels where both have a surface.
     pub visibility_agreement: f64,
+    /// The same count as `silhouette_fraction` for the second depth layers, when both
+    /// frames have one.
+    pub layer2_edge_fraction: Option<f64>,
+    /// Second-layer differences off edges of either layer.
+    pub layer2_off_edge: u64,
 }
 
 /// Relative depth difference beyond which two depths are different surfaces.
@@ -326,9 +336,10 @@ fn neighbours_surface(a: &GBuffer, b: &GBuffer, i: usize) -> bool {
     })
 }
 
-/// Compares a frame's G-buffer and visibility with the gold frame's.
-pub fn compare_frames(gold: &Gold, g: &GBuffer, vis: &VisibilityMap) -> FrameComparison {
-    let gg = &gold.gbuffer;
+/// Pixels where two depth images differ (coverage, or depth beyond [`DEPTH_REL`]), those
+/// of them that are not edge pixels of either, and the largest relative difference away
+/// from edges.
+fn depth_differences(gg: &GBuffer, g: &GBuffer) -> (u64, Vec<(u32, u32)>, f64) {
     let (mut sil, mut off, mut max_rel) = (0u64, vec![], 0f64);
     for i in 0..gg.len() {
         let (a, b) = (gg.depth[i], g.depth[i]);
@@ -354,6 +365,29 @@ pub fn compare_frames(gold: &Gold, g: &GBuffer, vis: &VisibilityMap) -> FrameCom
             max_rel = max_rel.max(rel);
         }
     }
+    (sil, off, max_rel)
+}
+
+/// Compares a frame's G-buffer (both layers) and visibility with the gold frame's.
+pub fn compare_frames(gold: &Gold, g: &GBuffer, vis: &VisibilityMap) -> FrameComparison {
+    let gg = &gold.gbuffer;
+    let (sil, off, max_rel) = depth_differences(gg, g);
+    // The second layers, as depth images of their own (normals play no part there).
+    let layer = |x: &GBuffer| -> Option<GBuffer> {
+        x.depth2.as_ref().map(|d2| GBuffer {
+            depth: d2.clone(),
+            normal: vec![glam::Vec3::Z; x.len()],
+            depth2: None,
+            ..x.clone()
+        })
+    };
+    let (sil2, off2) = match (layer(gg), layer(g)) {
+        (Some(a), Some(b)) => {
+            let (s2, o2, _) = depth_differences(&a, &b);
+            (Some(s2 as f64 / gg.len() as f64), o2.len() as u64)
+        }
+        _ => (None, 0),
+    };
     let agreement = gold
         .visibility
         .agreement(vis)
@@ -364,6 +398,8 @@ pub fn compare_frames(gold: &Gold, g: &GBuffer, vis: &VisibilityMap) -> FrameCom
         off_silhouette: off,
         depth_max_rel: max_rel,
         visibility_agreement: agreement,
+        layer2_edge_fraction: sil2,
+        layer2_off_edge: off2,
     }
 }
 

@@ -2,13 +2,14 @@
 //!
 //! - `spec`: the backend's SSRO pass on the gold G-buffer against the core functions
 //!   evaluated serially, for the paper's parameters and each improvement (thickness,
-//!   edge policy, jitter). Mismatches must each be within float margin of flipping
+//!   edge policy, jitter, second depth layer). Mismatches must each be within float margin of flipping
 //!   (`ssro_core::ssro::Criticality`), and at most 0.01% of pixels.
 //! - `reference`: the backend's own frame against the ray-traced reference; printed, and
 //!   no worse than `testdata/conformance-baseline.json`.
 //! - `denoise`: the edge-aware filter against the core function evaluated serially.
 //! - `frame` (GPU only; the CPU is the gold standard): the GPU's own G-buffer, visibility
-//!   and colour against the CPU's.
+//!   and colour against the CPU's, and its peeled second depth layer against the CPU's
+//!   second ray hit.
 
 use ssro_conformance::diff::{check, grey_to_rgb, DiffOptions};
 use ssro_conformance::run::{self, Backend};

@@ -26,6 +26,10 @@ pub struct GBuffer {
     pub normal: Vec<Vec3>,
     /// Index into the scene's materials, [`NO_MATERIAL`] where empty.
     pub material: Vec<u32>,
+    /// Optional second depth layer: linear depth of the next surface behind the first
+    /// along the pixel's view ray (for a closed object, its back), [`NO_SURFACE`] where
+    /// there is none.
+    pub depth2: Option<Vec<f32>>,
 }
 
 impl GBuffer {
@@ -39,6 +43,7 @@ impl GBuffer {
             depth: vec![NO_SURFACE; n],
             normal: vec![Vec3::ZERO; n],
             material: vec![NO_MATERIAL; n],
+            depth2: None,
         })
     }
 
@@ -60,6 +65,7 @@ impl GBuffer {
             depth,
             normal,
             material,
+            depth2: None,
         };
         g.validate()?;
         Ok(g)
@@ -95,6 +101,25 @@ impl GBuffer {
                 self.normal.len(),
                 self.material.len()
             )));
+        }
+        if let Some(d2) = &self.depth2 {
+            if d2.len() != n {
+                return Err(Error::SizeMismatch(format!(
+                    "second depth layer has {} pixels, need {n}",
+                    d2.len()
+                )));
+            }
+            if let Some(i) = (0..n).find(|&i| {
+                !(d2[i].is_finite() && d2[i] >= 0.0) || (d2[i] > 0.0 && !(d2[i] >= self.depth[i]))
+            }) {
+                return Err(Error::param(
+                    "depth2",
+                    format!(
+                        "pixel {i}: second layer {} in front of the first {} or invalid",
+                        d2[i], self.depth[i]
+                    ),
+                ));
+            }
         }
         for (i, (&z, n)) in self.depth.iter().zip(&self.normal).enumerate() {
             if !(z.is_finite() && z >= 0.0) {

@@ -48,6 +48,9 @@ pub struct SsroParams {
     pub thickness_per_depth: f32,
     /// What a march that leaves the image before its radius is used up means.
     pub edge: EdgePolicy,
+    /// Use the G-buffer's second depth layer, where it has one, as the back of each
+    /// sample's surface (rays pass behind closed objects). Off by default.
+    pub second_layer: bool,
 }
 
 /// What a march that leaves the image means: the screen cannot say what lies beyond it.
@@ -76,6 +79,7 @@ impl Default for SsroParams {
             thickness: f32::INFINITY,
             thickness_per_depth: 0.0,
             edge: EdgePolicy::Visible,
+            second_layer: false,
         }
     }
 }
@@ -178,6 +182,14 @@ pub struct SsroConstants {
     pub edge: u32,
     /// DARK colour in linear RGB; `w` is unused.
     pub dark: [f32; 4],
+    /// 1 when the second depth layer is used.
+    pub layer2: u32,
+    /// Padding to a 16-byte multiple.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
 }
 
 impl SsroConstants {
@@ -205,6 +217,10 @@ impl SsroConstants {
             thickness_per_depth: params.thickness_per_depth,
             edge: params.edge as u32,
             dark: [params.dark[0], params.dark[1], params.dark[2], 0.0],
+            layer2: params.second_layer as u32,
+            _pad0: 0,
+            _pad1: 0,
+            _pad2: 0,
         })
     }
 

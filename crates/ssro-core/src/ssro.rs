@@ -247,7 +247,43 @@ pub fn march_limit(p: Vec3, d: Vec2, j: f32, c: &SsroConstants) -> u32 {
 /// further sample lies within the radius.
 #[inline]
 pub fn visibility(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Visibility {
-    march(x, y, depth, normal, c, &c.projection(), &mut ())
+    march(
+        x,
+        y,
+        DepthLayers::one(depth),
+        normal,
+        c,
+        &c.projection(),
+        &mut (),
+    )
+}
+
+/// The depth a march reads: the first layer, and optionally the second (the next surface
+/// behind the first along each pixel's view ray, [`NO_SURFACE`] where there is none).
+#[derive(Clone, Copy, Debug)]
+pub struct DepthLayers<'a> {
+    /// Linear depth of the visible surface.
+    pub first: &'a [f32],
+    /// Linear depth of the next surface behind it, if the G-buffer has it.
+    pub second: Option<&'a [f32]>,
+}
+
+impl<'a> DepthLayers<'a> {
+    /// One layer only.
+    pub fn one(first: &'a [f32]) -> Self {
+        DepthLayers {
+            first,
+            second: None,
+        }
+    }
+
+    /// The layers of a G-buffer.
+    pub fn of(g: &'a crate::GBuffer) -> Self {
+        DepthLayers {
+            first: &g.depth,
+            second: g.depth2.as_deref(),
+        }
+    }
 }
 
 /// Where the march gets `(u tx, v ty)`, the view ray of a pixel centre at depth 1, that
@@ -298,18 +334,19 @@ fn reconstruct_with<R: PixelRays>(rays: &R, x: u32, y: u32, z: f32) -> Vec3 {
     Vec3::new(r.x * z, r.y * z, -z)
 }
 
-/// [`visibility`] reading pixel rays from `rays` (a [`RayTable`] in the CPU backend):
-/// the same result, cheaper per sample.
+/// [`visibility`] on both depth layers (the second used where
+/// [`crate::SsroParams::second_layer`] is on), reading pixel rays from `rays` (a
+/// [`RayTable`] in the CPU backend, or the [`Projection`] itself).
 #[inline]
 pub fn visibility_with<R: PixelRays>(
     x: u32,
     y: u32,
-    depth: &[f32],
+    layers: DepthLayers,
     normal: Vec3,
     c: &SsroConstants,
     rays: &R,
 ) -> Visibility {
-    march(x, y, depth, normal, c, rays, &mut ())
+    march(x, y, layers, normal, c, rays, &mut ())
 }
 
 /// Watches a march step by step without changing it: how [`criticality`] and
@@ -343,13 +380,15 @@ impl MarchObserver for () {}
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,
     y: u32,
-    depth: &[f32],
+    layers: DepthLayers,
     normal: Vec3,
     c: &SsroConstants,
     rays: &R,
     obs: &mut O,
 ) -> Visibility {
     let (w, h) = (c.width, c.height);
+    let depth = layers.first;
+    let second = if c.layer2 != 0 { layers.second } else { None };
     let z = depth[(y * w + x) as usize];
     if !(z > NO_SURFACE) {
         return Visibility::NoSurface;
@@ -402,11 +441,22 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         let wv = reconstruct_with(rays, tx, ty, zi) - p;
         obs.tested(n, wv, cos_t, c.radius);
         if is_blocked(n, wv, cos_t, c.radius) {
+            // Where the sample's surface ends: its slab's back, or the second layer (the
+            // back of a closed object), whichever is nearer. Behind that the ray is free.
+            let mut back = f32::MAX;
             if c.thickness < f32::MAX || c.thickness_per_depth > 0.0 {
-                // Behind the slab's back as well: the ray passed behind the sample.
-                let back = reconstruct_with(rays, tx, ty, slab_back_depth(zi, c)) - p;
-                obs.tested(n, back, cos_t, f32::MAX);
-                if is_blocked(n, back, cos_t, f32::MAX) {
+                back = slab_back_depth(zi, c);
+            }
+            if let Some(d2) = second {
+                let z2 = d2[(ty * w + tx) as usize];
+                if z2 > NO_SURFACE {
+                    back = back.min(z2);
+                }
+            }
+            if back < f32::MAX {
+                let wb = reconstruct_with(rays, tx, ty, back) - p;
+                obs.tested(n, wb, cos_t, f32::MAX);
+                if is_blocked(n, wb, cos_t, f32::MAX) {
                     continue;
                 }
             }
@@ -586,7 +636,13 @@ impl Criticality {
 }
 
 /// [`Criticality`] of pixel `(x, y)`, observed along the very march of [`visibility`].
-pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstants) -> Criticality {
+pub fn criticality(
+    x: u32,
+    y: u32,
+    layers: DepthLayers,
+    normal: Vec3,
+    c: &SsroConstants,
+) -> Criticality {
     struct Watch {
         k: Criticality,
         cos_bias: f32,
@@ -626,7 +682,7 @@ pub fn criticality(x: u32, y: u32, depth: &[f32], normal: Vec3, c: &SsroConstant
         cos_bias: c.cos_bias,
         finite_radius: c.radius < f32::MAX,
     };
-    march(x, y, depth, normal, c, &c.projection(), &mut watch);
+    march(x, y, layers, normal, c, &c.projection(), &mut watch);
     watch.k
 }
 

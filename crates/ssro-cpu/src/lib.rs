@@ -21,4 +21,7 @@ mod bvh;
 mod passes;
 
 pub use bvh::SceneBvh;
-pub use passes::{composite, denoise, reference_visibility, render_gbuffer, ssro_pass, Progress};
+pub use passes::{
+    composite, denoise, reference_visibility, render_gbuffer, render_gbuffer_layers, ssro_pass,
+    Progress, PEEL_EPSILON,
+};

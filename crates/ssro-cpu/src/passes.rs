@@ -24,18 +24,35 @@ fn report(progress: Progress, rows: u64) {
 /// centre. Depth is linear (distance along -Z), clipped to `[near, far]`; normals are in
 /// view space.
 pub fn render_gbuffer(bvh: &SceneBvh, camera: &Camera, progress: Progress) -> Result<GBuffer> {
+    render_gbuffer_layers(bvh, camera, false, progress)
+}
+
+/// Relative distance past the first hit where the second layer's ray starts (the GPU's
+/// depth peeling rejects fragments within the same relative depth).
+pub const PEEL_EPSILON: f32 = 1e-4;
+
+/// [`render_gbuffer`], and with `second_layer` also the next surface behind the first
+/// along each pixel's ray (`GBuffer::depth2`): the ray continues past its first hit.
+pub fn render_gbuffer_layers(
+    bvh: &SceneBvh,
+    camera: &Camera,
+    second_layer: bool,
+    progress: Progress,
+) -> Result<GBuffer> {
     camera.validate()?;
     let mut g = GBuffer::empty(camera.width, camera.height)?;
     let proj = camera.projection();
     let view = camera.view();
     let to_world = camera.view_to_world_rotation();
     let w = camera.width as usize;
+    let mut depth2 = vec![ssro::NO_SURFACE; g.len()];
     g.depth
         .par_chunks_mut(w)
         .zip(g.normal.par_chunks_mut(w))
         .zip(g.material.par_chunks_mut(w))
+        .zip(depth2.par_chunks_mut(w))
         .enumerate()
-        .for_each(|(y, ((depth, normal), material))| {
+        .for_each(|(y, (((depth, normal), material), d2))| {
             for x in 0..w {
                 // View-space direction through the pixel centre at depth 1.
                 let dv = reconstruct(x as u32, y as u32, 1.0, &proj);
@@ -47,10 +64,19 @@ pub fn render_gbuffer(bvh: &SceneBvh, camera: &Camera, progress: Progress) -> Re
                     depth[x] = hit.t / len;
                     normal[x] = view.transform_vector3(hit.normal).normalize();
                     material[x] = hit.material;
+                    if second_layer {
+                        let start = hit.t * (1.0 + PEEL_EPSILON);
+                        if let Some(h2) = bvh.closest_hit(camera.eye, dir, start, tmax) {
+                            d2[x] = h2.t / len;
+                        }
+                    }
                 }
             }
             report(progress, 1);
         });
+    if second_layer {
+        g.depth2 = Some(depth2);
+    }
     Ok(g)
 }
 
@@ -69,11 +95,18 @@ pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap
     let w = g.width as usize;
     // Per-frame pixel-ray tables: the same numbers as `reconstruct`, without its divisions.
     let rays = ssro::RayTable::new(&constants.projection());
+    let layers = ssro::DepthLayers::of(g);
+    if constants.layer2 != 0 && g.depth2.is_none() {
+        return Err(Error::param(
+            "second_layer",
+            "the G-buffer has no second depth layer",
+        ));
+    }
     let mut data = vec![0u8; g.len()];
     data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, out) in row.iter_mut().enumerate() {
             let n = g.normal[y * w + x];
-            *out = ssro::visibility_with(x as u32, y as u32, &g.depth, n, constants, &rays).code();
+            *out = ssro::visibility_with(x as u32, y as u32, layers, n, constants, &rays).code();
         }
     });
     Ok(VisibilityMap {

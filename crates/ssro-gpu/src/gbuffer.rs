@@ -71,19 +71,50 @@ struct GBufferUniform {
 }
 
 /// The G-buffer targets of one size: the three colour targets of [`UploadedGBuffer`]
-/// plus the hardware depth buffer used for the z-test.
+/// plus the hardware depth buffer used for the z-test, and optionally the second layer
+/// (`gbuffer.depth2`) with its own z-buffer.
 pub struct GBufferTargets {
-    /// Linear depth, normal and material.
+    /// Linear depth, normal and material (and the second layer's depth).
     pub gbuffer: UploadedGBuffer,
+    /// The peel pass's z-buffer, when there is a second layer.
+    pub zbuffer2: Option<wgpu::Texture>,
     /// `Depth32Float` z-buffer with reversed Z (near = 1, far = 0, cleared to 0): a
     /// float depth buffer keeps its precision at every distance only this way round.
     pub zbuffer: wgpu::Texture,
 }
 
 impl GBufferTargets {
+    /// Allocates targets of `width x height`, with a second depth layer if asked.
+    pub fn with_layers(ctx: &GpuContext, width: u32, height: u32, second_layer: bool) -> Self {
+        let mut t = Self::new(ctx, width, height);
+        if second_layer {
+            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC;
+            t.gbuffer.depth2 = Some(texture(
+                ctx,
+                "gbuffer depth2",
+                width,
+                height,
+                wgpu::TextureFormat::R32Float,
+                usage,
+            ));
+            t.zbuffer2 = Some(texture(
+                ctx,
+                "z-buffer 2",
+                width,
+                height,
+                wgpu::TextureFormat::Depth32Float,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ));
+        }
+        t
+    }
+
     /// Allocates targets of `width x height`.
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Self {
         GBufferTargets {
+            zbuffer2: None,
             gbuffer: UploadedGBuffer::new(
                 ctx,
                 width,
@@ -106,6 +137,8 @@ impl GBufferTargets {
 pub struct GBufferPass {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
+    peel: wgpu::RenderPipeline,
+    peel_layout: wgpu::BindGroupLayout,
 }
 
 impl GBufferPass {
@@ -190,11 +223,83 @@ impl GBufferPass {
                 multiview_mask: None,
                 cache: None,
             });
-            GBufferPass { pipeline, layout }
+            let peel_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("gbuffer peel"),
+                entries: &[
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::VERTEX,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    },
+                    wgpu::BindGroupLayoutEntry {
+                        binding: 2,
+                        visibility: wgpu::ShaderStages::FRAGMENT,
+                        ty: wgpu::BindingType::Texture {
+                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                            view_dimension: wgpu::TextureViewDimension::D2,
+                            multisampled: false,
+                        },
+                        count: None,
+                    },
+                ],
+            });
+            let peel_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("gbuffer peel"),
+                bind_group_layouts: &[Some(&peel_layout)],
+                immediate_size: 0,
+            });
+            let peel = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("gbuffer peel"),
+                layout: Some(&peel_pl),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("gbuffer_vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("gbuffer_peel_fs"),
+                    compilation_options: Default::default(),
+                    targets: &[target(wgpu::TextureFormat::R32Float)],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+            GBufferPass {
+                pipeline,
+                layout,
+                peel,
+                peel_layout,
+            }
         })
     }
 
-    /// Records the raster of `mesh` seen by `camera` into `targets` (cleared first).
+    /// Records the raster of `mesh` seen by `camera` into `targets` (cleared first), and the
+    /// depth-peeling pass for the second layer when `targets` has one.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -272,6 +377,55 @@ impl GBufferPass {
         pass.set_bind_group(0, &bind_group, &[]);
         pass.set_vertex_buffer(0, mesh.vertices.slice(..));
         pass.draw(0..mesh.vertex_count, 0..1);
+        drop(pass);
+        if let (Some(d2), Some(z2)) = (&g.depth2, &targets.zbuffer2) {
+            // Depth peeling: the nearest surface behind the first layer.
+            let first = g.depth.create_view(&Default::default());
+            let (d2v, z2v) = (
+                d2.create_view(&Default::default()),
+                z2.create_view(&Default::default()),
+            );
+            let peel_group = scoped(device, "gbuffer peel bind group", || {
+                let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("gbuffer peel uniform"),
+                    contents: bytemuck::bytes_of(&uniform),
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("gbuffer peel"),
+                    layout: &self.peel_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: buf.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::TextureView(&first),
+                        },
+                    ],
+                })
+            })?;
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("gbuffer peel"),
+                color_attachments: &[attach(&d2v, 0.0)],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &z2v,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.peel);
+            pass.set_bind_group(0, &peel_group, &[]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.draw(0..mesh.vertex_count, 0..1);
+        }
         Ok(())
     }
 }

@@ -70,7 +70,7 @@ impl Renderer {
     ) -> Result<f64> {
         let (w, h) = (camera.width, camera.height);
         let dev = &ctx.device;
-        let targets = GBufferTargets::new(ctx, w, h);
+        let targets = GBufferTargets::with_layers(ctx, w, h, constants.layer2 != 0);
         let vis = visibility_texture(ctx, w, h);
         let color = texture(
             ctx,
@@ -87,10 +87,15 @@ impl Renderer {
         let mut enc = dev.create_command_encoder(&Default::default());
         self.gbuffer
             .record(dev, &mut enc, &self.mesh, camera, &targets)?;
+        let d2 = g
+            .depth2
+            .as_ref()
+            .map(|t| t.create_view(&Default::default()));
         let inputs = SsroInputs {
             depth: &views[0],
             normal: &views[1],
             output: &views[2],
+            depth2: d2.as_ref(),
         };
         self.ssro
             .record(dev, &mut enc, &inputs, constants, &decode)?;
@@ -106,12 +111,25 @@ impl Renderer {
         Ok(t.elapsed().as_secs_f64() * 1e3)
     }
 
-    /// Renders one frame and reads back G-buffer, visibility and colour.
+    /// Renders one frame and reads back G-buffer, visibility and colour. The second depth
+    /// layer is peeled when the constants use it.
     pub fn render(
         &self,
         ctx: &GpuContext,
         camera: &Camera,
         constants: &SsroConstants,
+    ) -> Result<Frame> {
+        self.render_layers(ctx, camera, constants, constants.layer2 != 0)
+    }
+
+    /// [`Renderer::render`], peeling the second depth layer (into `Frame::gbuffer.depth2`)
+    /// when `second_layer` is set even if the SSRO pass does not use it.
+    pub fn render_layers(
+        &self,
+        ctx: &GpuContext,
+        camera: &Camera,
+        constants: &SsroConstants,
+        second_layer: bool,
     ) -> Result<Frame> {
         camera.validate()?;
         let (w, h) = (camera.width, camera.height);
@@ -122,7 +140,7 @@ impl Renderer {
             .into());
         }
         let dev = &ctx.device;
-        let targets = GBufferTargets::new(ctx, w, h);
+        let targets = GBufferTargets::with_layers(ctx, w, h, second_layer);
         let vis = visibility_texture(ctx, w, h);
         let color = texture(
             ctx,
@@ -150,6 +168,10 @@ impl Renderer {
             vis.create_view(&Default::default()),
         );
         let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        let d2v = g
+            .depth2
+            .as_ref()
+            .map(|t| t.create_view(&Default::default()));
         timings.ssro = stage(&mut |enc| {
             self.ssro.record(
                 dev,
@@ -158,6 +180,7 @@ impl Renderer {
                     depth: &dv,
                     normal: &nv,
                     output: &ov,
+                    depth2: d2v.as_ref(),
                 },
                 constants,
                 &decode,

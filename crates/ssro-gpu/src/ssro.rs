@@ -123,12 +123,18 @@ pub struct SsroInputs<'a> {
     /// inputs. Receives `Visibility::code() / 255`: 1.0 visible, 0.0 occluded, 128/255
     /// no surface.
     pub output: &'a wgpu::TextureView,
+    /// The second depth layer (linear depth of the next surface behind the first, 0 where
+    /// none; any float format), required when the constants ask for it
+    /// (`SsroParams::second_layer`).
+    pub depth2: Option<&'a wgpu::TextureView>,
 }
 
 /// The SSRO compute pipeline, made once per device and reused for every frame and size.
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
+    /// Bound as the second layer when there is none (never read then).
+    no_layer2: wgpu::TextureView,
 }
 
 /// The storage format of the visibility output.
@@ -166,6 +172,7 @@ impl SsroPass {
                     uniform(1),
                     tex(2),
                     tex(3),
+                    tex(5),
                     wgpu::BindGroupLayoutEntry {
                         binding: 4,
                         visibility: wgpu::ShaderStages::COMPUTE,
@@ -191,7 +198,27 @@ impl SsroPass {
                 compilation_options: Default::default(),
                 cache: None,
             });
-            SsroPass { pipeline, layout }
+            let no_layer2 = device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some("no second layer"),
+                    size: wgpu::Extent3d {
+                        width: 1,
+                        height: 1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::R32Float,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default());
+            SsroPass {
+                pipeline,
+                layout,
+                no_layer2,
+            }
         })
     }
 
@@ -221,6 +248,12 @@ impl SsroPass {
         decode: &InputDecode,
         timestamps: Option<wgpu::ComputePassTimestampWrites>,
     ) -> Result<()> {
+        if constants.layer2 != 0 && inputs.depth2.is_none() {
+            return Err(
+                ssro_core::Error::param("second_layer", "no second depth layer given").into(),
+            );
+        }
+        let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
         let bind_group = scoped(device, "ssro bind group", || {
             let c = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("ssro constants"),
@@ -255,6 +288,10 @@ impl SsroPass {
                     wgpu::BindGroupEntry {
                         binding: 4,
                         resource: wgpu::BindingResource::TextureView(inputs.output),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: wgpu::BindingResource::TextureView(depth2),
                     },
                 ],
             })
@@ -329,6 +366,10 @@ pub fn ssro_on_gbuffer(
     let up = UploadedGBuffer::upload(ctx, g)?;
     let out = visibility_texture(ctx, g.width, g.height);
     let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+    let d2 = up
+        .depth2
+        .as_ref()
+        .map(|t| t.create_view(&Default::default()));
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     pass.record(
         &ctx.device,
@@ -337,6 +378,7 @@ pub fn ssro_on_gbuffer(
             depth: &views[0],
             normal: &views[1],
             output: &views[2],
+            depth2: d2.as_ref(),
         },
         constants,
         &InputDecode::new(DepthInput::Linear, NormalInput::View, false)?,

@@ -118,6 +118,8 @@ pub struct UploadedGBuffer {
     pub normal: wgpu::Texture,
     /// Material index, `u32::MAX` = none.
     pub material: wgpu::Texture,
+    /// Second depth layer (linear, R32Float), when there is one.
+    pub depth2: Option<wgpu::Texture>,
 }
 
 impl UploadedGBuffer {
@@ -158,6 +160,7 @@ impl UploadedGBuffer {
                 wgpu::TextureFormat::R32Uint,
                 usage,
             ),
+            depth2: None,
         }
     }
 
@@ -169,6 +172,22 @@ impl UploadedGBuffer {
         let normals: Vec<[f32; 4]> = g.normal.iter().map(|n| [n.x, n.y, n.z, 0.0]).collect();
         write(ctx, &t.normal, bytemuck::cast_slice(&normals), 16);
         write(ctx, &t.material, bytemuck::cast_slice(&g.material), 4);
+        let mut t = t;
+        if let Some(d2) = &g.depth2 {
+            let usage = wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST;
+            let tex = texture(
+                ctx,
+                "gbuffer depth2",
+                g.width,
+                g.height,
+                wgpu::TextureFormat::R32Float,
+                usage,
+            );
+            write(ctx, &tex, bytemuck::cast_slice(d2), 4);
+            t.depth2 = Some(tex);
+        }
         Ok(t)
     }
 
@@ -187,6 +206,10 @@ impl UploadedGBuffer {
                 .map(|n| Vec3::new(n[0], n[1], n[2]))
                 .collect(),
             material,
+            depth2: match &self.depth2 {
+                Some(t) => Some(bytemuck::pod_collect_to_vec(&read_texture(ctx, t, 4)?)),
+                None => None,
+            },
         })
     }
 }
