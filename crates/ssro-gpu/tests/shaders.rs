@@ -85,6 +85,10 @@ fn ssro_constants_have_the_same_layout_in_wgsl_and_rust() {
         ),
         ("edge", offset_of!(SsroConstants, edge)),
         ("dark", offset_of!(SsroConstants, dark)),
+        ("layer2", offset_of!(SsroConstants, layer2)),
+        ("_pad0", offset_of!(SsroConstants, _pad0)),
+        ("_pad1", offset_of!(SsroConstants, _pad1)),
+        ("_pad2", offset_of!(SsroConstants, _pad2)),
     ];
     let rust: Vec<(String, u32)> = rust
         .iter()
@@ -140,6 +144,7 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "march_limit",
         "slab_back_depth",
         "exit_distance",
+        "load_depth2",
         "visibility",
         "env_uv",
         "sh9_basis",
