@@ -62,6 +62,10 @@ pub struct SceneArgs {
     /// What a ray that leaves the image means: visible (the paper) or fade.
     #[arg(long, value_enum, default_value = "visible")]
     pub edge: EdgeArg,
+    /// Use a second depth layer (the next surface behind the first) as the back of every
+    /// depth sample.
+    #[arg(long)]
+    pub second_layer: bool,
     /// Add a large mirror floor under the scene's bounds (for models without one).
     #[arg(long)]
     pub floor: bool,
@@ -173,6 +177,7 @@ impl SceneArgs {
                 None => f32::INFINITY,
             },
             thickness_per_depth: self.thickness_per_depth,
+            second_layer: self.second_layer,
             edge: match self.edge {
                 EdgeArg::Visible => ssro_core::EdgePolicy::Visible,
                 EdgeArg::Fade => ssro_core::EdgePolicy::Fade,
