@@ -196,22 +196,30 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     for (var i = 0u; i < count; i++) {
         let q = s + (f32(i) + j) * c.step_px * d;
         let t = floor(q);
-        if (t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h)) {
-            if (c.edge == 1u && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
+        let outside = t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h);
+        if (outside) {
+            if (c.edge == EDGE_FADE && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
                 return VIS_OCCLUDED;
             }
-            break;
+            if (c.edge != EDGE_CLAMP) {
+                break;
+            }
         }
-        let tx = u32(t.x);
-        let ty = u32(t.y);
-        if (tx == x && ty == y) {
+        let tx = u32(clamp(t.x, 0.0, f32(w - 1u)));
+        let ty = u32(clamp(t.y, 0.0, f32(h - 1u)));
+        if (!outside && tx == x && ty == y) {
             continue;
         }
         let zi = load_depth(tx, ty);
         if (!(zi > NO_SURFACE)) {
             continue;
         }
-        let pi = reconstruct(tx, ty, zi, proj);
+        var pi: vec3<f32>;
+        if (outside) {
+            pi = reconstruct_virtual(t, zi, proj);
+        } else {
+            pi = reconstruct(tx, ty, zi, proj);
+        }
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
             var back = F32_MAX;
             if (c.thickness < F32_MAX || c.thickness_per_depth > 0.0) {
@@ -224,8 +232,13 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
                 }
             }
             if (back < F32_MAX) {
-                let wb = reconstruct(tx, ty, back, proj) - p;
-                if (is_blocked(n, wb, cos_t, F32_MAX)) {
+                var pb: vec3<f32>;
+                if (outside) {
+                    pb = reconstruct_virtual(t, back, proj);
+                } else {
+                    pb = reconstruct(tx, ty, back, proj);
+                }
+                if (is_blocked(n, pb - p, cos_t, F32_MAX)) {
                     continue;
                 }
             }
@@ -233,6 +246,15 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
     }
     return VIS_VISIBLE;
+}
+
+const EDGE_FADE: u32 = 1u;
+const EDGE_CLAMP: u32 = 2u;
+
+fn reconstruct_virtual(t: vec2<f32>, z: f32, proj: Projection) -> vec3<f32> {
+    let u = 2.0 * (t.x + 0.5) / f32(proj.width) - 1.0;
+    let v = 1.0 - 2.0 * (t.y + 0.5) / f32(proj.height);
+    return vec3<f32>(u * proj.tx * z, v * proj.ty * z, -z);
 }
 
 fn slab_back_depth(z: f32, c: SsroConstants) -> f32 {

@@ -59,7 +59,7 @@ pub struct SceneArgs {
     /// Part of the thickness proportional to depth (e.g. 0.1: a tenth of the depth).
     #[arg(long, default_value_t = 0.0)]
     pub thickness_per_depth: f32,
-    /// What a ray that leaves the image means: visible (the paper) or fade.
+    /// What a ray that leaves the image means: visible (the paper), fade or clamp.
     #[arg(long, value_enum, default_value = "visible")]
     pub edge: EdgeArg,
     /// Use a second depth layer (the next surface behind the first) as the back of every
@@ -85,6 +85,8 @@ pub enum EdgeArg {
     Visible,
     /// Occluded when leaving the image with over half the radius ahead.
     Fade,
+    /// The border's depth continues beyond the image.
+    Clamp,
 }
 
 fn parse_vec3(s: &str) -> Result<Vec3, String> {
@@ -181,6 +183,7 @@ impl SceneArgs {
             edge: match self.edge {
                 EdgeArg::Visible => ssro_core::EdgePolicy::Visible,
                 EdgeArg::Fade => ssro_core::EdgePolicy::Fade,
+                EdgeArg::Clamp => ssro_core::EdgePolicy::Clamp,
             },
             ..SsroParams::default()
         };

@@ -62,7 +62,9 @@ fn variants() -> Vec<Variant> {
     vec![
         v("paper", "the paper's method: infinitely thick height field, plain start, visible at the image edge", 0.0, EdgePolicy::Visible, false, false),
         v("thickness", "each depth sample a slab 10% of its depth thick", 0.1, EdgePolicy::Visible, false, false),
-        v("edge", "rays leaving the image with over half their radius ahead count as occluded", 0.0, EdgePolicy::Fade, false, false),
+        v("edge-fade", "rays leaving the image with over half their radius ahead count as occluded", 0.0, EdgePolicy::Fade, false, false),
+        v("edge-clamp", "beyond the image the border texel's depth goes on", 0.0, EdgePolicy::Clamp, false, false),
+        Variant { second_layer: true, ..v("layer2+clamp", "second layer and clamp-to-border", 0.0, EdgePolicy::Clamp, false, false) },
         v("jitter+denoise", "hashed start offset, then the edge-aware 5x5 filter (graded; binary at 0.5)", 0.0, EdgePolicy::Visible, true, true),
         v("thickness+denoise", "thickness with jitter and the filter", 0.1, EdgePolicy::Visible, true, true),
         Variant { second_layer: true, ..v("layer2", "the second depth layer (depth peeling) as the back of every sample", 0.0, EdgePolicy::Visible, false, false) },

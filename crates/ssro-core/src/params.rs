@@ -64,6 +64,10 @@ pub enum EdgePolicy {
     /// ahead (measured along the ray in world units); visible otherwise. With an infinite
     /// radius every ray that leaves the image is occluded.
     Fade,
+    /// The height field goes on beyond the image with the depth of the nearest border
+    /// texel: a ray leaving under an open sky stays visible, one leaving toward a wall
+    /// cut by the border is blocked by it. The march continues to its limit.
+    Clamp,
 }
 
 impl Default for SsroParams {
@@ -178,7 +182,7 @@ pub struct SsroConstants {
     pub thickness: f32,
     /// Thickness per unit of linear depth.
     pub thickness_per_depth: f32,
-    /// 0: [`EdgePolicy::Visible`], 1: [`EdgePolicy::Fade`].
+    /// 0: [`EdgePolicy::Visible`], 1: [`EdgePolicy::Fade`], 2: [`EdgePolicy::Clamp`].
     pub edge: u32,
     /// DARK colour in linear RGB; `w` is unused.
     pub dark: [f32; 4],

@@ -414,8 +414,9 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         let q = s + (i as f32 + j) * c.step_px * d;
         obs.position(q);
         let t = q.floor();
-        if t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32 {
-            if c.edge == 1 {
+        let outside = t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32;
+        if outside {
+            if c.edge == EDGE_FADE {
                 let dist = exit_distance(
                     p,
                     reflection_dir(p, n),
@@ -428,17 +429,32 @@ pub fn march<R: PixelRays, O: MarchObserver>(
                     return Visibility::Occluded;
                 }
             }
-            break;
+            if c.edge != EDGE_CLAMP {
+                break;
+            }
         }
-        let (tx, ty) = (t.x as u32, t.y as u32);
-        if tx == x && ty == y {
+        // The texel read; beyond the image (EdgePolicy::Clamp) the nearest border texel.
+        let (tx, ty) = (
+            t.x.clamp(0.0, (w - 1) as f32) as u32,
+            t.y.clamp(0.0, (h - 1) as f32) as u32,
+        );
+        if !outside && tx == x && ty == y {
             continue;
         }
         let zi = depth[(ty * w + tx) as usize];
         if !(zi > NO_SURFACE) {
             continue;
         }
-        let wv = reconstruct_with(rays, tx, ty, zi) - p;
+        // Where the sample stands: its texel centre, or beyond the image the centre of
+        // the virtual texel the march reached, at the border texel's depth.
+        let at = |z: f32| {
+            if outside {
+                reconstruct_virtual(t, z, &c.projection())
+            } else {
+                reconstruct_with(rays, tx, ty, z)
+            }
+        };
+        let wv = at(zi) - p;
         obs.tested(n, wv, cos_t, c.radius);
         if is_blocked(n, wv, cos_t, c.radius) {
             // Where the sample's surface ends: its slab's back, or the second layer (the
@@ -454,7 +470,7 @@ pub fn march<R: PixelRays, O: MarchObserver>(
                 }
             }
             if back < f32::MAX {
-                let wb = reconstruct_with(rays, tx, ty, back) - p;
+                let wb = at(back) - p;
                 obs.tested(n, wb, cos_t, f32::MAX);
                 if is_blocked(n, wb, cos_t, f32::MAX) {
                     continue;
@@ -464,6 +480,20 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         }
     }
     Visibility::Visible
+}
+
+/// `SsroConstants::edge` of [`crate::EdgePolicy::Fade`].
+pub const EDGE_FADE: u32 = 1;
+/// `SsroConstants::edge` of [`crate::EdgePolicy::Clamp`].
+pub const EDGE_CLAMP: u32 = 2;
+
+/// [`reconstruct`] at a texel `t` (its top-left corner, as `floor(q)` gives it) that may
+/// lie outside the image: the view ray through its centre at depth `z`.
+#[inline]
+pub fn reconstruct_virtual(t: Vec2, z: f32, proj: &Projection) -> Vec3 {
+    let u = 2.0 * (t.x + 0.5) / proj.width as f32 - 1.0;
+    let v = 1.0 - 2.0 * (t.y + 0.5) / proj.height as f32;
+    Vec3::new(u * proj.tx * z, v * proj.ty * z, -z)
 }
 
 /// Linear depth of the back of the slab a depth sample at `z` stands for:

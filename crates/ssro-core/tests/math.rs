@@ -621,3 +621,50 @@ fn exit_distance_measures_along_the_ray() {
         assert!((got - l).abs() < 2e-3 * l.max(1.0), "l {l}: got {got}");
     }
 }
+
+#[test]
+fn the_clamp_edge_policy_continues_the_border_beyond_the_image() {
+    // Open sky above a floor: the border is sky, nothing beyond it blocks.
+    let proj = Projection::new(160, 120, 60.0);
+    let g = floor_and_wall(&proj, 1.7, None);
+    let c = SsroConstants::new(
+        &SsroParams {
+            edge: ssro_core::EdgePolicy::Clamp,
+            step_px: 2.0,
+            ..Default::default()
+        },
+        &proj,
+    )
+    .unwrap();
+    assert!(run(&g, &c).iter().all(|v| *v != Visibility::Occluded));
+    // A surface pixel marching right with a nearer wall in the border column: the first
+    // sample lands beyond the image. The paper calls it visible; clamping to the border
+    // continues the wall out there, which blocks.
+    let proj = Projection::new(16, 16, 45.0);
+    let mut g = GBuffer::empty(16, 16).unwrap();
+    let (i0, border) = (8 * 16 + 13, 8 * 16 + 15);
+    g.depth[i0] = 5.0;
+    g.normal[i0] = Vec3::new(0.3, 0.0, 0.95).normalize();
+    g.depth[border] = 3.0;
+    g.normal[border] = Vec3::Z;
+    let at = |edge| {
+        let c = SsroConstants::new(
+            &SsroParams {
+                edge,
+                step_px: 4.0,
+                ..Default::default()
+            },
+            &proj,
+        )
+        .unwrap();
+        visibility(13, 8, &g.depth, g.normal[i0], &c)
+    };
+    assert!(
+        march_direction(reconstruct(13, 8, 5.0, &proj), g.normal[i0])
+            .unwrap()
+            .x
+            > 0.9
+    );
+    assert_eq!(at(ssro_core::EdgePolicy::Visible), Visibility::Visible);
+    assert_eq!(at(ssro_core::EdgePolicy::Clamp), Visibility::Occluded);
+}

@@ -145,6 +145,7 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "slab_back_depth",
         "exit_distance",
         "load_depth2",
+        "reconstruct_virtual",
         "visibility",
         "env_uv",
         "sh9_basis",
