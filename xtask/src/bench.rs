@@ -357,6 +357,39 @@ fn read_bandwidth_gbs() -> f64 {
     best
 }
 
+/// Reads per second of 4-byte depth texels along march-like lines (64 reads 4 texels
+/// apart in a direction hashed per line) in a 1280x1024 float image, on every core: what
+/// the memory system delivers for the access pattern the march has, measured.
+fn march_read_rate() -> f64 {
+    use rayon::prelude::*;
+    let (w, h) = (1280usize, 1024usize);
+    let img: Vec<f32> = (0..w * h).map(|i| (i % 97) as f32).collect();
+    let lines = 1usize << 18;
+    let mut best = 0.0f64;
+    for _ in 0..3 {
+        let t = Instant::now();
+        let s: f32 = (0..lines)
+            .into_par_iter()
+            .map(|k| {
+                let hsh = ssro_core::ssro::pcg_hash(k as u32);
+                let (mut x, mut y) = ((hsh % w as u32) as f32, ((hsh >> 11) % h as u32) as f32);
+                let a = (hsh >> 3) as f32 * 1e-3;
+                let (dx, dy) = (a.cos() * 4.0, a.sin() * 4.0);
+                let mut acc = 0.0;
+                for _ in 0..64 {
+                    x = (x + dx).rem_euclid(w as f32);
+                    y = (y + dy).rem_euclid(h as f32);
+                    acc += img[y as usize * w + x as usize];
+                }
+                acc
+            })
+            .sum();
+        std::hint::black_box(s);
+        best = best.max((lines * 64) as f64 / t.elapsed().as_secs_f64());
+    }
+    best
+}
+
 fn cpu_info() -> (String, f64, u32, usize) {
     let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let field = |k: &str| {
@@ -458,19 +491,24 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // operations (sample position 4, floor and bounds 6, own-pixel test 2, pixel ray and
     // position 3, w and its length 9 with a square root, blocked test 5, loop 3), counting
     // the square root as 4. The compute bound spreads them over every core's SIMD lanes at
-    // one FMA (2 operations) per lane per cycle. The memory bound reads what must be read
-    // at least once: the frame's depth, normals and output, or 4 bytes per tested sample if
-    // that is more, at the measured bandwidth. The bound is the larger: no implementation
-    // on these cores can be faster.
+    // one FMA (2 operations) per lane per cycle. The memory side is measured twice: the
+    // rate of depth reads along march-like lines in an image of this size (cache-resident
+    // or not, as this machine has it), and streaming the frame's depth, normals and output
+    // once from memory. The bound is the largest: no implementation on these cores can be
+    // faster than that.
     const OPS: f64 = 35.0;
     let (model, ghz, lanes, cores) = cpu_info();
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
+    let read_rate = march_read_rate();
     let bound_ms_of = |r: &Row| {
         let samples = r.tested_per_pixel * (r.width * r.height) as f64;
-        let bytes = ((4 + 12 + 1) as f64 * (r.width * r.height) as f64).max(4.0 * samples);
-        (samples / compute_rate).max(bytes / (bw * 1e9)) * 1e3
+        let stream = (4 + 12 + 1) as f64 * (r.width * r.height) as f64 / (bw * 1e9);
+        (samples / compute_rate)
+            .max(samples / read_rate)
+            .max(stream)
+            * 1e3
     };
     let mut table = String::new();
     table += &format!(
@@ -496,8 +534,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, memory). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Memory: the frame's depth, normals and output (17 bytes per pixel), or 4 bytes per tested sample if more, at the measured {bw:.1} GB/s.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: depth texels along march-like lines in a 1280x1024 image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s.\n",
         compute_rate / 1e6,
+        read_rate / 1e6,
     );
     println!("{table}");
 
@@ -554,8 +593,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![],
-                y_right_label: String::new(),
+                series_right: vec![series(
+                    "tested/px",
+                    3,
+                    by_step
+                        .iter()
+                        .map(|r| (r.step_px as f64, r.tested_per_pixel))
+                        .collect(),
+                )],
+                y_right_label: "samples tested per pixel".into(),
                 series: vec![
                     series(
                         "CPU SSRO",
@@ -571,14 +617,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         by_step
                             .iter()
                             .map(|r| (r.step_px as f64, ms(&r.gpu_ssro_ms)))
-                            .collect(),
-                    ),
-                    series(
-                        "tested/px",
-                        3,
-                        by_step
-                            .iter()
-                            .map(|r| (r.step_px as f64, r.tested_per_pixel))
                             .collect(),
                     ),
                 ],
@@ -650,7 +688,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
-        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
+        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
         "cases": rows_json,
         "scaling": {
             "resolution": by_size,
