@@ -357,29 +357,31 @@ fn read_bandwidth_gbs() -> f64 {
     best
 }
 
-/// Reads per second of 4-byte depth texels along march-like lines (64 reads 4 texels
-/// apart in a direction hashed per line) in a 1280x1024 float image, on every core: what
-/// the memory system delivers for the access pattern the march has, measured.
+/// Reads per second of 4-byte texels along march-like lines (64 reads, 4 texels apart,
+/// in a direction hashed per line) in a float image of 2048x1024 (the size class of a
+/// 1280x1024 depth image), on every core. Addresses come from integer adds and a mask,
+/// so the loop measures the memory system under the march's access pattern, not
+/// arithmetic.
 fn march_read_rate() -> f64 {
     use rayon::prelude::*;
-    let (w, h) = (1280usize, 1024usize);
-    let img: Vec<f32> = (0..w * h).map(|i| (i % 97) as f32).collect();
-    let lines = 1usize << 18;
+    const W: usize = 2048;
+    let img: Vec<f32> = (0..W * 1024).map(|i| (i % 97) as f32).collect();
+    let mask = img.len() - 1;
+    let lines = 1usize << 19;
     let mut best = 0.0f64;
     for _ in 0..3 {
         let t = Instant::now();
         let s: f32 = (0..lines)
             .into_par_iter()
             .map(|k| {
-                let hsh = ssro_core::ssro::pcg_hash(k as u32);
-                let (mut x, mut y) = ((hsh % w as u32) as f32, ((hsh >> 11) % h as u32) as f32);
-                let a = (hsh >> 3) as f32 * 1e-3;
-                let (dx, dy) = (a.cos() * 4.0, a.sin() * 4.0);
+                let h = ssro_core::ssro::pcg_hash(k as u32) as usize;
+                let (dx, dy) = ((h >> 4) % 9, (h >> 8) % 9); // -4..=4 each, as offsets below
+                let stride = (dy * W + dx).wrapping_sub(4 * W + 4);
+                let mut idx = h & mask;
                 let mut acc = 0.0;
                 for _ in 0..64 {
-                    x = (x + dx).rem_euclid(w as f32);
-                    y = (y + dy).rem_euclid(h as f32);
-                    acc += img[y as usize * w + x as usize];
+                    idx = idx.wrapping_add(stride) & mask;
+                    acc += img[idx];
                 }
                 acc
             })
@@ -534,7 +536,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: depth texels along march-like lines in a 1280x1024 image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a 2048x1024 float image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
     );
