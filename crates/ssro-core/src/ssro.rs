@@ -434,10 +434,14 @@ pub fn march<R: PixelRays, O: MarchObserver>(
             }
         }
         // The texel read; beyond the image (EdgePolicy::Clamp) the nearest border texel.
-        let (tx, ty) = (
-            t.x.clamp(0.0, (w - 1) as f32) as u32,
-            t.y.clamp(0.0, (h - 1) as f32) as u32,
-        );
+        let (tx, ty) = if outside {
+            (
+                t.x.clamp(0.0, (w - 1) as f32) as u32,
+                t.y.clamp(0.0, (h - 1) as f32) as u32,
+            )
+        } else {
+            (t.x as u32, t.y as u32)
+        };
         if !outside && tx == x && ty == y {
             continue;
         }

@@ -74,71 +74,27 @@ impl CompositePass {
                 }
             })
             .collect();
-        let tex = |binding, sample_type| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Texture {
-                sample_type,
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        };
-        let float = wgpu::TextureSampleType::Float { filterable: false };
         scoped(device, "composite pipeline", || {
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("composite"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
-                    tex(1, float),
-                    tex(2, float),
-                    tex(3, wgpu::TextureSampleType::Uint),
-                    tex(4, float),
-                    tex(5, float),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 6,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: true },
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 7,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::StorageTexture {
-                            access: wgpu::StorageTextureAccess::WriteOnly,
-                            format: wgpu::TextureFormat::Rgba32Float,
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                        },
-                        count: None,
-                    },
+            use crate::layout::{
+                compute_pipeline, float_texture, storage, storage_texture, texture, uniform,
+            };
+            let stage = wgpu::ShaderStages::COMPUTE;
+            let (pipeline, layout) = compute_pipeline(
+                device,
+                "composite",
+                &module,
+                "composite_main",
+                &[
+                    uniform(0, stage),
+                    float_texture(1),
+                    float_texture(2),
+                    texture(3, stage, wgpu::TextureSampleType::Uint),
+                    float_texture(4),
+                    float_texture(5),
+                    storage(6, stage),
+                    storage_texture(7, wgpu::TextureFormat::Rgba32Float),
                 ],
-            });
-            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("composite"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("composite"),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some("composite_main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            );
             let materials = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("materials"),
                 contents: bytemuck::cast_slice(&mats),

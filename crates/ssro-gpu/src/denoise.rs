@@ -37,58 +37,21 @@ impl DenoisePass {
     /// Builds the pipeline on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let module = crate::shaders::create(device, "denoise")?;
-        let tex = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        };
         scoped(device, "denoise pipeline", || {
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("denoise"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
-                    tex(1),
-                    tex(2),
-                    tex(3),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 4,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::StorageTexture {
-                            access: wgpu::StorageTextureAccess::WriteOnly,
-                            format: wgpu::TextureFormat::R32Float,
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                        },
-                        count: None,
-                    },
+            use crate::layout::{compute_pipeline, float_texture, storage_texture, uniform};
+            let (pipeline, layout) = compute_pipeline(
+                device,
+                "denoise",
+                &module,
+                "denoise_main",
+                &[
+                    uniform(0, wgpu::ShaderStages::COMPUTE),
+                    float_texture(1),
+                    float_texture(2),
+                    float_texture(3),
+                    storage_texture(4, wgpu::TextureFormat::R32Float),
                 ],
-            });
-            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("denoise"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("denoise"),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some("denoise_main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            );
             DenoisePass { pipeline, layout }
         })
     }

@@ -142,153 +142,93 @@ pub struct GBufferPass {
 }
 
 impl GBufferPass {
-    /// Builds the pipeline on `device`.
+    /// Builds the pipelines (G-buffer and depth peeling) on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
+        use crate::layout::{layouts, storage, texture, uniform};
         let module = crate::shaders::create(device, "gbuffer")?;
+        let target = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        };
+        // Both passes rasterize the same vertices the same way: no culling, reversed Z.
+        let raster = |label,
+                      pl: &wgpu::PipelineLayout,
+                      fs: &str,
+                      targets: &[Option<wgpu::ColorTargetState>]| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(pl),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("gbuffer_vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<Vertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Greater),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
         scoped(device, "gbuffer pipeline", || {
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("gbuffer"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::VERTEX,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 1,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Storage { read_only: true },
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
+            let (layout, pl) = layouts(
+                device,
+                "gbuffer",
+                &[
+                    uniform(0, wgpu::ShaderStages::VERTEX),
+                    storage(1, wgpu::ShaderStages::FRAGMENT),
                 ],
-            });
-            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("gbuffer"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let target = |format| {
-                Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })
-            };
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("gbuffer"),
-                layout: Some(&pl),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("gbuffer_vs"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: wgpu::TextureFormat::Depth32Float,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Greater),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("gbuffer_fs"),
-                    compilation_options: Default::default(),
-                    targets: &[
-                        target(wgpu::TextureFormat::R32Float),
-                        target(wgpu::TextureFormat::Rgba32Float),
-                        target(wgpu::TextureFormat::R32Uint),
-                    ],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
-            let peel_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("gbuffer peel"),
-                entries: &[
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 0,
-                        visibility: wgpu::ShaderStages::VERTEX,
-                        ty: wgpu::BindingType::Buffer {
-                            ty: wgpu::BufferBindingType::Uniform,
-                            has_dynamic_offset: false,
-                            min_binding_size: None,
-                        },
-                        count: None,
-                    },
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 2,
-                        visibility: wgpu::ShaderStages::FRAGMENT,
-                        ty: wgpu::BindingType::Texture {
-                            sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                            multisampled: false,
-                        },
-                        count: None,
-                    },
+            );
+            let pipeline = raster(
+                "gbuffer",
+                &pl,
+                "gbuffer_fs",
+                &[
+                    target(wgpu::TextureFormat::R32Float),
+                    target(wgpu::TextureFormat::Rgba32Float),
+                    target(wgpu::TextureFormat::R32Uint),
                 ],
-            });
-            let peel_pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("gbuffer peel"),
-                bind_group_layouts: &[Some(&peel_layout)],
-                immediate_size: 0,
-            });
-            let peel = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("gbuffer peel"),
-                layout: Some(&peel_pl),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("gbuffer_vs"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<Vertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32],
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: wgpu::TextureFormat::Depth32Float,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Greater),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("gbuffer_peel_fs"),
-                    compilation_options: Default::default(),
-                    targets: &[target(wgpu::TextureFormat::R32Float)],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+            );
+            let float = wgpu::TextureSampleType::Float { filterable: false };
+            let (peel_layout, peel_pl) = layouts(
+                device,
+                "gbuffer peel",
+                &[
+                    uniform(0, wgpu::ShaderStages::VERTEX),
+                    texture(2, wgpu::ShaderStages::FRAGMENT, float),
+                ],
+            );
+            let peel = raster(
+                "gbuffer peel",
+                &peel_pl,
+                "gbuffer_peel_fs",
+                &[target(wgpu::TextureFormat::R32Float)],
+            );
             GBufferPass {
                 pipeline,
                 layout,

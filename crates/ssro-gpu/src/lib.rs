@@ -21,6 +21,7 @@ mod context;
 mod denoise;
 mod error;
 mod gbuffer;
+mod layout;
 mod renderer;
 pub mod shaders;
 mod ssro;

@@ -144,60 +144,23 @@ impl SsroPass {
     /// Builds the pipeline on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let module = crate::shaders::create(device, "ssro")?;
-        let uniform = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let tex = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        };
         scoped(device, "ssro pipeline", || {
-            let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("ssro"),
-                entries: &[
-                    uniform(0),
-                    uniform(1),
-                    tex(2),
-                    tex(3),
-                    tex(5),
-                    wgpu::BindGroupLayoutEntry {
-                        binding: 4,
-                        visibility: wgpu::ShaderStages::COMPUTE,
-                        ty: wgpu::BindingType::StorageTexture {
-                            access: wgpu::StorageTextureAccess::WriteOnly,
-                            format: VISIBILITY_FORMAT,
-                            view_dimension: wgpu::TextureViewDimension::D2,
-                        },
-                        count: None,
-                    },
+            use crate::layout::{compute_pipeline, float_texture, storage_texture, uniform};
+            let stage = wgpu::ShaderStages::COMPUTE;
+            let (pipeline, layout) = compute_pipeline(
+                device,
+                "ssro",
+                &module,
+                "ssro_main",
+                &[
+                    uniform(0, stage),
+                    uniform(1, stage),
+                    float_texture(2),
+                    float_texture(3),
+                    storage_texture(4, VISIBILITY_FORMAT),
+                    float_texture(5),
                 ],
-            });
-            let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("ssro"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("ssro"),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some("ssro_main"),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+            );
             let no_layer2 = device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some("no second layer"),
