@@ -37,20 +37,25 @@ fn tag(b: Backend) -> &'static str {
 /// The parameter variants every backend must compute alike: the paper's, and each
 /// improvement of `cargo xtask report` (thickness, edge policy, jitter).
 fn variants(base: &SsroParams) -> Vec<(&'static str, SsroParams)> {
+    let thick = SsroParams {
+        thickness: 0.0,
+        thickness_per_depth: 0.1,
+        ..*base
+    };
     vec![
         ("paper", *base),
+        ("thickness", thick),
         (
-            "thickness",
+            "edge-fade",
             SsroParams {
-                thickness: 0.0,
-                thickness_per_depth: 0.1,
+                edge: EdgePolicy::Fade,
                 ..*base
             },
         ),
         (
-            "edge",
+            "edge-clamp",
             SsroParams {
-                edge: EdgePolicy::Fade,
+                edge: EdgePolicy::Clamp,
                 ..*base
             },
         ),
@@ -59,6 +64,28 @@ fn variants(base: &SsroParams) -> Vec<(&'static str, SsroParams)> {
             SsroParams {
                 jitter: true,
                 seed: 7,
+                ..*base
+            },
+        ),
+        (
+            "layer2",
+            SsroParams {
+                second_layer: true,
+                ..*base
+            },
+        ),
+        (
+            "thickness+layer2",
+            SsroParams {
+                second_layer: true,
+                ..thick
+            },
+        ),
+        (
+            "layer2+clamp",
+            SsroParams {
+                second_layer: true,
+                edge: EdgePolicy::Clamp,
                 ..*base
             },
         ),
@@ -246,6 +273,15 @@ fn check_frame(backend: Backend, name: &str) {
         "visibility agreement {:.4}",
         cmp.visibility_agreement
     );
+    // The peeled second layer against the CPU's second ray hit: the same rules.
+    assert_eq!(
+        cmp.layer2_off_edge, 0,
+        "second layers differ away from edges"
+    );
+    let l2 = cmp
+        .layer2_edge_fraction
+        .expect("both frames have a second layer");
+    assert!(l2 <= 5e-3, "second-layer edge differences {l2:.4}");
     // Colour: within 3/255 per channel on at least 99.5% of pixels.
     check(
         &format!("{name}-color-gpu"),
