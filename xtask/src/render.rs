@@ -96,8 +96,14 @@ pub fn render_frame(
     match backend {
         Backend::Cpu => {
             let pb = bar(h as u64, "G-buffer");
-            let (g, t_gbuffer) =
-                timed(|| ssro_cpu::render_gbuffer(bvh, &l.camera, Some(&|n| pb.inc(n))));
+            let (g, t_gbuffer) = timed(|| {
+                ssro_cpu::render_gbuffer_layers(
+                    bvh,
+                    &l.camera,
+                    l.params.second_layer,
+                    Some(&|n| pb.inc(n)),
+                )
+            });
             pb.finish();
             let g = g?;
             let (vis, t_ssro) = timed(|| ssro_cpu::ssro_pass(&g, constants));

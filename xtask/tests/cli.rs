@@ -153,3 +153,25 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
     assert!(case["tested_per_pixel"].as_f64().unwrap() > 0.0);
     assert!(case["bound_ms"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn every_variant_flag_renders() {
+    for flags in [
+        &["--second-layer"][..],
+        &["--thickness-per-depth", "0.1"],
+        &["--thickness", "0.5"],
+        &["--edge", "fade"],
+        &["--edge", "clamp", "--jitter", "--seed", "3"],
+    ] {
+        let out = out_dir(&format!("variant-{}", flags.join("").replace('-', "")));
+        let mut args = vec!["--scene", "builtin:knot", "--width", "64", "--height", "48"];
+        args.extend_from_slice(flags);
+        let o = render(&args, &out);
+        assert!(
+            o.status.success(),
+            "{flags:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(out.join("visibility.png").is_file());
+    }
+}
