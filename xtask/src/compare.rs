@@ -82,8 +82,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
         .zip(&gpu.visibility.data)
         .enumerate()
     {
+        // Visibility mismatches as magenta 5x5 squares on top, so that even a handful
+        // shows at full-image zoom.
         if a != b {
-            heat.put_pixel(i as u32 % w, i as u32 / w, Rgb([255, 0, 255]));
+            let (x, y) = (i as u32 % w, i as u32 / w);
+            for yy in y.saturating_sub(2)..=(y + 2).min(h - 1) {
+                for xx in x.saturating_sub(2)..=(x + 2).min(w - 1) {
+                    heat.put_pixel(xx, yy, Rgb([255, 0, 255]));
+                }
+            }
         }
     }
     out.write("diff_cpu_gpu.png", |p| {
