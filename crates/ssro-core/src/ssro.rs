@@ -539,15 +539,9 @@ pub struct MarchStats {
     pub positions: u64,
     /// Samples that read a surface and ran the blocked test.
     pub tested: u64,
-    /// Samples the radius bound allowed, summed.
-    pub limit: u64,
 }
 
 impl MarchObserver for MarchStats {
-    #[inline(always)]
-    fn direction(&mut self, _raw: f32, limit: u32) {
-        self.limit += limit as u64;
-    }
     #[inline(always)]
     fn position(&mut self, _q: Vec2) {
         self.positions += 1;

@@ -256,13 +256,14 @@ impl GBufferPass {
         let g = &targets.gbuffer;
         let views = [&g.depth, &g.normal, &g.material, &targets.zbuffer]
             .map(|t| t.create_view(&Default::default()));
-        let bind_group = scoped(device, "gbuffer bind group", || {
+        // One uniform buffer serves both passes.
+        let (bind_group, buf) = scoped(device, "gbuffer bind group", || {
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("gbuffer uniform"),
                 contents: bytemuck::bytes_of(&uniform),
                 usage: wgpu::BufferUsages::UNIFORM,
             });
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("gbuffer"),
                 layout: &self.layout,
                 entries: &[
@@ -275,49 +276,58 @@ impl GBufferPass {
                         resource: mesh.double_sided.as_entire_binding(),
                     },
                 ],
-            })
+            });
+            (group, buf)
         })?;
-        let clear = |c: f64| wgpu::Operations {
-            load: wgpu::LoadOp::Clear(wgpu::Color {
-                r: c,
-                g: 0.0,
-                b: 0.0,
-                a: 0.0,
-            }),
-            store: wgpu::StoreOp::Store,
-        };
-        let attach = |view, c| {
+        let attach = |view, c: f64| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
                 depth_slice: None,
                 resolve_target: None,
-                ops: clear(c),
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: c,
+                        g: 0.0,
+                        b: 0.0,
+                        a: 0.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
             })
         };
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("gbuffer"),
-            color_attachments: &[
-                attach(&views[0], 0.0),
-                attach(&views[1], 0.0),
-                attach(&views[2], u32::MAX as f64),
-            ],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &views[3],
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0),
-                    store: wgpu::StoreOp::Store,
+        // Both passes: cleared colour targets, a reversed-Z depth buffer cleared to 0, the
+        // whole mesh drawn once.
+        let mut draw = |label,
+                        pipeline: &wgpu::RenderPipeline,
+                        group: &wgpu::BindGroup,
+                        colors: &[Option<wgpu::RenderPassColorAttachment>],
+                        zbuffer| {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(label),
+                color_attachments: colors,
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: zbuffer,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
                 }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-        pass.draw(0..mesh.vertex_count, 0..1);
-        drop(pass);
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, group, &[]);
+            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+            pass.draw(0..mesh.vertex_count, 0..1);
+        };
+        let colors = [
+            attach(&views[0], 0.0),
+            attach(&views[1], 0.0),
+            attach(&views[2], u32::MAX as f64),
+        ];
+        draw("gbuffer", &self.pipeline, &bind_group, &colors, &views[3]);
         if let (Some(d2), Some(z2)) = (&g.depth2, &targets.zbuffer2) {
             // Depth peeling: the nearest surface behind the first layer.
             let first = g.depth.create_view(&Default::default());
@@ -326,11 +336,6 @@ impl GBufferPass {
                 z2.create_view(&Default::default()),
             );
             let peel_group = scoped(device, "gbuffer peel bind group", || {
-                let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("gbuffer peel uniform"),
-                    contents: bytemuck::bytes_of(&uniform),
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
                 device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("gbuffer peel"),
                     layout: &self.peel_layout,
@@ -346,25 +351,13 @@ impl GBufferPass {
                     ],
                 })
             })?;
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("gbuffer peel"),
-                color_attachments: &[attach(&d2v, 0.0)],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &z2v,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.peel);
-            pass.set_bind_group(0, &peel_group, &[]);
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            pass.draw(0..mesh.vertex_count, 0..1);
+            draw(
+                "gbuffer peel",
+                &self.peel,
+                &peel_group,
+                &[attach(&d2v, 0.0)],
+                &z2v,
+            );
         }
         Ok(())
     }

@@ -259,17 +259,7 @@ fn a_real_depth32float_buffer_can_be_the_depth_input() {
         return;
     };
     let b = builtin::scene("knot").unwrap();
-    let mut cam = b.scene.default_camera(320, 240).unwrap();
-    cam.near = 0.1;
-    let c = SsroConstants::new(
-        &SsroParams {
-            radius: b.radius,
-            step_px: 2.0,
-            ..Default::default()
-        },
-        &cam.projection(),
-    )
-    .unwrap();
+    let (_, cam, c) = knot(320, 240);
     let mesh = ssro_gpu::GpuMesh::new(&ctx, &b.scene).unwrap();
     let gp = ssro_gpu::GBufferPass::new(&ctx.device).unwrap();
     let targets = ssro_gpu::GBufferTargets::new(&ctx, 320, 240);
