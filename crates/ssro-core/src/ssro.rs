@@ -320,6 +320,18 @@ impl RayTable {
     }
 }
 
+impl RayTable {
+    /// `u tx` of every column.
+    pub fn columns(&self) -> &[f32] {
+        &self.ux
+    }
+
+    /// `v ty` of every row.
+    pub fn rows(&self) -> &[f32] {
+        &self.vy
+    }
+}
+
 impl PixelRays for RayTable {
     #[inline(always)]
     fn ray(&self, x: u32, y: u32) -> Vec2 {
@@ -329,7 +341,7 @@ impl PixelRays for RayTable {
 
 /// [`reconstruct`] through a [`PixelRays`].
 #[inline(always)]
-fn reconstruct_with<R: PixelRays>(rays: &R, x: u32, y: u32, z: f32) -> Vec3 {
+pub fn reconstruct_with<R: PixelRays>(rays: &R, x: u32, y: u32, z: f32) -> Vec3 {
     let r = rays.ray(x, y);
     Vec3::new(r.x * z, r.y * z, -z)
 }
@@ -375,6 +387,186 @@ pub trait MarchObserver {
 
 impl MarchObserver for () {}
 
+/// What a march needs of its pixel, worked out once before the first sample: see
+/// [`march_start`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MarchStart {
+    /// View-space position of the pixel's surface.
+    pub p: Vec3,
+    /// Its unit normal.
+    pub n: Vec3,
+    /// The cosine threshold of the blocked test ([`Threshold::Test`]).
+    pub cos_t: f32,
+    /// Unit screen direction of the march.
+    pub d: Vec2,
+    /// The pixel centre, where the march line starts.
+    pub s: Vec2,
+    /// Start offset ([`start_offset`]).
+    pub j: f32,
+    /// Samples to visit at most ([`march_limit`]).
+    pub count: u32,
+}
+
+impl MarchStart {
+    /// Continuous pixel position of sample `i`: `s + (i + j) step d`.
+    #[inline(always)]
+    pub fn position(&self, i: u32, c: &SsroConstants) -> Vec2 {
+        self.s + (i as f32 + self.j) * c.step_px * self.d
+    }
+}
+
+/// Everything [`march`] decides before its first sample: `Err` with the verdict where no
+/// sample needs to be read (no surface, a normal facing away, an angle within the bias, a
+/// reflection back to the eye), else the [`MarchStart`].
+#[inline(always)]
+pub fn march_start<R: PixelRays, O: MarchObserver>(
+    x: u32,
+    y: u32,
+    z: f32,
+    normal: Vec3,
+    c: &SsroConstants,
+    rays: &R,
+    obs: &mut O,
+) -> Result<MarchStart, Visibility> {
+    if !(z > NO_SURFACE) {
+        return Err(Visibility::NoSurface);
+    }
+    let p = reconstruct_with(rays, x, y, z);
+    let n = normal.normalize();
+    let cos_a = n.dot((-p).normalize());
+    obs.start(cos_a);
+    let cos_t = match blocking_threshold(cos_a, c) {
+        Threshold::Occluded => return Err(Visibility::Occluded),
+        Threshold::Visible => return Err(Visibility::Visible),
+        Threshold::Test(t) => t,
+    };
+    let Some(d) = march_direction(p, n) else {
+        obs.direction(0.0, 0);
+        return Err(Visibility::Visible);
+    };
+    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+    let j = start_offset(x, y, c);
+    let count = march_limit(p, d, j, c);
+    obs.direction(raw_march_length(p, n), count);
+    Ok(MarchStart {
+        p,
+        n,
+        cos_t,
+        d,
+        s,
+        j,
+        count,
+    })
+}
+
+/// Whether the ray passes behind a sample that blocked it: the sample at `at(zi)` (depth
+/// `zi`, texel `(tx, ty)`) stands for a surface that ends at its slab's back or at the
+/// second layer, whichever is nearer, and a ray that is not blocked by that back point
+/// runs behind it, free. `false` when the sample has no known back (the plain method).
+#[inline(always)]
+pub fn passes_behind<O: MarchObserver>(
+    m: &MarchStart,
+    zi: f32,
+    texel: usize,
+    second: Option<&[f32]>,
+    c: &SsroConstants,
+    at: impl Fn(f32) -> Vec3,
+    obs: &mut O,
+) -> bool {
+    let mut back = f32::MAX;
+    if c.thickness < f32::MAX || c.thickness_per_depth > 0.0 {
+        back = slab_back_depth(zi, c);
+    }
+    if let Some(d2) = second {
+        let z2 = d2[texel];
+        if z2 > NO_SURFACE {
+            back = back.min(z2);
+        }
+    }
+    if back < f32::MAX {
+        let wb = at(back) - m.p;
+        obs.tested(m.n, wb, m.cos_t, f32::MAX);
+        is_blocked(m.n, wb, m.cos_t, f32::MAX)
+    } else {
+        false
+    }
+}
+
+/// Angle in radians by which [`cone_half_space`] widens the blocking cone: more than
+/// the float blocked test can err by (about `sqrt(2 * 2^-23)` where `cos_t` is near 1,
+/// far less elsewhere), so that a skip never drops a sample the test would block.
+pub const SKIP_CONE_MARGIN: f32 = 0.002;
+
+/// `sin(SKIP_CONE_MARGIN)`, rounded to f32 (a test checks it).
+pub const SKIP_SIN: f32 = 0.001_999_998_7;
+/// `cos(SKIP_CONE_MARGIN)`, rounded to f32 (a test checks it).
+pub const SKIP_COS: f32 = 0.999_998;
+
+/// A half-space that holds every sample the blocked test of one pixel can block, for
+/// skipping empty space; see [`cone_half_space`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkipPlane {
+    /// Normal `m` of the plane through `P`: a sample `w = P_i - P` can block only if
+    /// `m.w > 0`.
+    pub m: Vec3,
+    /// `m.P` less a margin of `1e-4 |P|` that covers the rounding of the skip test.
+    pub limit: f32,
+}
+
+/// The [`SkipPlane`] of a pixel at `p` with unit normal `n` and blocked-test cosine
+/// `cos_t`: the plane through `P` tangent to the blocking cone (axis `n`, half-angle
+/// `acos(cos_t)` widened by [`SKIP_CONE_MARGIN`]) along its generator on the side of
+/// the reflection ray. `None` where the widened cone reaches a right angle (no such
+/// plane) or the view ray is along `n`.
+///
+/// Why it holds the cone: with `t` the unit tangent toward the reflection and `theta`
+/// the widened half-angle, `m = sin(theta) n - cos(theta) t`, and a direction `u` at
+/// angle `phi <= theta` from `n` has `m.u >= sin(theta - phi) >= 0`.
+#[inline]
+pub fn cone_half_space(p: Vec3, n: Vec3, cos_t: f32) -> Option<SkipPlane> {
+    let v = (-p).normalize();
+    let t = n.dot(v) * n - v; // toward the reflection r = 2 (n.v) n - v
+    let tl = t.length();
+    if !(tl > 1e-6) {
+        return None;
+    }
+    let t = t / tl;
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let (se, ce) = (SKIP_SIN, SKIP_COS);
+    let cos_w = cos_t * ce - sin_t * se;
+    let sin_w = sin_t * ce + cos_t * se;
+    if !(cos_w > 0.01) {
+        return None;
+    }
+    let m = sin_w * n - cos_w * t;
+    Some(SkipPlane {
+        m,
+        limit: m.dot(p) - 1e-4 * p.length(),
+    })
+}
+
+impl SkipPlane {
+    /// Whether no texel of a region can block, from the region's smallest depth `zmin`
+    /// (`f32::MAX` where it has no surface) and the ranges of its texels' pixel rays
+    /// (`ux` over its columns, `vy` over its rows, low then high, as [`PixelRays`] gives
+    /// them).
+    ///
+    /// A texel with ray `q = (ux, vy, -1)` and depth `z >= zmin` stands at `z q`, and
+    /// `m.(z q - P) < 0` for every one of them when `m.q <= 0` over the region (its
+    /// largest value over the box is at a corner) and `zmin (m.q) < m.P`.
+    #[inline]
+    pub fn region_cannot_block(&self, zmin: f32, ux: (f32, f32), vy: (f32, f32)) -> bool {
+        if zmin == f32::MAX {
+            return true;
+        }
+        let m = self.m;
+        let mq = m.x * if m.x > 0.0 { ux.1 } else { ux.0 }
+            + m.y * if m.y > 0.0 { vy.1 } else { vy.0 }
+            - m.z;
+        mq <= 0.0 && zmin * mq < self.limit
+    }
+}
+
 /// The march of [`visibility`], reporting to an observer.
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
@@ -389,39 +581,22 @@ pub fn march<R: PixelRays, O: MarchObserver>(
     let (w, h) = (c.width, c.height);
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
-    let z = depth[(y * w + x) as usize];
-    if !(z > NO_SURFACE) {
-        return Visibility::NoSurface;
-    }
-    let p = reconstruct_with(rays, x, y, z);
-    let n = normal.normalize();
-    let cos_a = n.dot((-p).normalize());
-    obs.start(cos_a);
-    let cos_t = match blocking_threshold(cos_a, c) {
-        Threshold::Occluded => return Visibility::Occluded,
-        Threshold::Visible => return Visibility::Visible,
-        Threshold::Test(t) => t,
+    let m = match march_start(x, y, depth[(y * w + x) as usize], normal, c, rays, obs) {
+        Ok(m) => m,
+        Err(v) => return v,
     };
-    let Some(d) = march_direction(p, n) else {
-        obs.direction(0.0, 0);
-        return Visibility::Visible;
-    };
-    let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-    let j = start_offset(x, y, c);
-    let count = march_limit(p, d, j, c);
-    obs.direction(raw_march_length(p, n), count);
-    for i in 0..count {
-        let q = s + (i as f32 + j) * c.step_px * d;
+    for i in 0..m.count {
+        let q = m.position(i, c);
         obs.position(q);
         let t = q.floor();
         let outside = t.x < 0.0 || t.y < 0.0 || t.x >= w as f32 || t.y >= h as f32;
         if outside {
             if c.edge == EDGE_FADE {
                 let dist = exit_distance(
-                    p,
-                    reflection_dir(p, n),
-                    d,
-                    (i as f32 + j) * c.step_px,
+                    m.p,
+                    reflection_dir(m.p, m.n),
+                    m.d,
+                    (i as f32 + m.j) * c.step_px,
                     &c.projection(),
                 );
                 obs.exit(dist, 0.5 * c.radius);
@@ -445,7 +620,8 @@ pub fn march<R: PixelRays, O: MarchObserver>(
         if !outside && tx == x && ty == y {
             continue;
         }
-        let zi = depth[(ty * w + tx) as usize];
+        let texel = (ty * w + tx) as usize;
+        let zi = depth[texel];
         if !(zi > NO_SURFACE) {
             continue;
         }
@@ -458,27 +634,12 @@ pub fn march<R: PixelRays, O: MarchObserver>(
                 reconstruct_with(rays, tx, ty, z)
             }
         };
-        let wv = at(zi) - p;
-        obs.tested(n, wv, cos_t, c.radius);
-        if is_blocked(n, wv, cos_t, c.radius) {
-            // Where the sample's surface ends: its slab's back, or the second layer (the
-            // back of a closed object), whichever is nearer. Behind that the ray is free.
-            let mut back = f32::MAX;
-            if c.thickness < f32::MAX || c.thickness_per_depth > 0.0 {
-                back = slab_back_depth(zi, c);
-            }
-            if let Some(d2) = second {
-                let z2 = d2[(ty * w + tx) as usize];
-                if z2 > NO_SURFACE {
-                    back = back.min(z2);
-                }
-            }
-            if back < f32::MAX {
-                let wb = at(back) - p;
-                obs.tested(n, wb, cos_t, f32::MAX);
-                if is_blocked(n, wb, cos_t, f32::MAX) {
-                    continue;
-                }
+        let wv = at(zi) - m.p;
+        obs.tested(m.n, wv, m.cos_t, c.radius);
+        if is_blocked(m.n, wv, m.cos_t, c.radius) {
+            // Behind the sample's surface the ray is free.
+            if passes_behind(&m, zi, texel, second, c, at, obs) {
+                continue;
             }
             return Visibility::Occluded;
         }

@@ -9,6 +9,8 @@ use ssro_core::shading::shade_surface;
 use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
+use crate::hiz::MinDepthPyramid;
+use crate::lanes::visibility_row;
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -83,37 +85,83 @@ pub fn render_gbuffer_layers(
 /// The SSRO pass over a G-buffer: one [`Visibility`] per pixel.
 ///
 /// Only `depth` and `normal` are read, so a user's own G-buffer works as well as one
-/// from [`render_gbuffer`]. `constants` must describe the same image size.
+/// from [`render_gbuffer`]. `constants` must describe the same image size. Allocates
+/// its tables and output; for one frame after another use [`CpuSsro`], which does not.
 pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap> {
-    g.validate()?;
-    if (g.width, g.height) != (constants.width, constants.height) {
-        return Err(Error::SizeMismatch(format!(
-            "G-buffer is {}x{} but the SSRO constants describe {}x{}",
-            g.width, g.height, constants.width, constants.height
-        )));
-    }
-    let w = g.width as usize;
-    // Per-frame pixel-ray tables: the same numbers as `reconstruct`, without its divisions.
-    let rays = ssro::RayTable::new(&constants.projection());
-    let layers = ssro::DepthLayers::of(g);
-    if constants.layer2 != 0 && g.depth2.is_none() {
-        return Err(Error::param(
-            "second_layer",
-            "the G-buffer has no second depth layer",
-        ));
-    }
-    let mut data = vec![0u8; g.len()];
-    data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        for (x, out) in row.iter_mut().enumerate() {
-            let n = g.normal[y * w + x];
-            *out = ssro::visibility_with(x as u32, y as u32, layers, n, constants, &rays).code();
-        }
-    });
-    Ok(VisibilityMap {
+    let mut out = VisibilityMap {
         width: g.width,
         height: g.height,
-        data,
-    })
+        data: vec![],
+    };
+    CpuSsro::new().run(g, constants, &mut out)?;
+    Ok(out)
+}
+
+/// The CPU SSRO pass with its per-frame storage kept between frames: the pixel-ray
+/// tables and the min-depth pyramid that lets the march skip empty space. After the
+/// first frame of a size, [`CpuSsro::run`] allocates nothing.
+///
+/// The results are those of [`ssro::visibility_with`] bit for bit: the pyramid only
+/// skips samples that provably cannot block ([`ssro::SkipPlane`]).
+#[derive(Clone, Debug, Default)]
+pub struct CpuSsro {
+    rays: Option<(ssro_core::Projection, ssro::RayTable)>,
+    hiz: MinDepthPyramid,
+    /// Skip empty space with the pyramid (on by default; off measures the plain march).
+    pub skip_empty: bool,
+}
+
+impl CpuSsro {
+    /// A pass with empty storage, skipping empty space.
+    pub fn new() -> Self {
+        CpuSsro {
+            skip_empty: true,
+            ..Default::default()
+        }
+    }
+
+    /// Runs the pass on `g` into `out` (resized to the G-buffer if needed).
+    pub fn run(
+        &mut self,
+        g: &GBuffer,
+        constants: &SsroConstants,
+        out: &mut VisibilityMap,
+    ) -> Result<()> {
+        g.validate()?;
+        if (g.width, g.height) != (constants.width, constants.height) {
+            return Err(Error::SizeMismatch(format!(
+                "G-buffer is {}x{} but the SSRO constants describe {}x{}",
+                g.width, g.height, constants.width, constants.height
+            )));
+        }
+        if constants.layer2 != 0 && g.depth2.is_none() {
+            return Err(Error::param(
+                "second_layer",
+                "the G-buffer has no second depth layer",
+            ));
+        }
+        let proj = constants.projection();
+        // Pixel-ray tables: the same numbers as `reconstruct`, without its divisions.
+        if self.rays.as_ref().is_none_or(|(p, _)| *p != proj) {
+            self.rays = Some((proj, ssro::RayTable::new(&proj)));
+        }
+        let rays = &self.rays.as_ref().expect("just set").1;
+        let hiz = if self.skip_empty {
+            self.hiz.build(&g.depth, g.width, g.height);
+            Some(&self.hiz)
+        } else {
+            None
+        };
+        let layers = ssro::DepthLayers::of(g);
+        let w = g.width as usize;
+        out.width = g.width;
+        out.height = g.height;
+        out.data.resize(g.len(), 0);
+        out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            visibility_row(y as u32, layers, &g.normal, constants, rays, hiz, row);
+        });
+        Ok(())
+    }
 }
 
 /// Shades every pixel (DESIGN.md section 4) into linear RGB:

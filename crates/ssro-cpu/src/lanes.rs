@@ -1,0 +1,414 @@
+//! The CPU's march over eight samples at once.
+//!
+//! [`visibility_lanes`] computes exactly what [`ssro_core::ssro::visibility_with`]
+//! computes, bit for bit: the same per-pixel set-up ([`march_start`]), and per sample the
+//! same float operations in the same order, only laid out as eight lanes so that the
+//! compiler turns them into SIMD. What it does differently is the order of *work*, never
+//! of results: a chunk of eight samples is read and tested before the first blocking one
+//! (in sample order) decides, and the samples after it in the chunk are thrown away.
+//!
+//! Two facts make the chunks exact:
+//! - the sample positions of one march are monotone along its direction (a product and a
+//!   sum of monotone roundings), so the samples inside the image are a prefix of the
+//!   march: the first sample outside ends it, as in the scalar loop;
+//! - a blocking sample with a known back ([`passes_behind`]) is handed to the very
+//!   function the scalar march calls.
+//!
+//! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image
+//! and go to the scalar march.
+
+use glam::{Vec2, Vec3};
+use ssro_core::ssro::{
+    self, cone_half_space, march_start, passes_behind, reconstruct_with, DepthLayers, MarchStart,
+    RayTable, SkipPlane,
+};
+use ssro_core::{SsroConstants, Visibility};
+use wide::{f32x8, i32x8};
+
+use crate::hiz::MinDepthPyramid;
+
+/// Samples per chunk: one AVX register of `f32`.
+pub const LANES: usize = 8;
+
+/// Eight values read one by one, as one vector. With AVX they are inserted in registers:
+/// going through memory (`f32x8::new` of an array) stalls on store forwarding, which
+/// cost more than the rest of a chunk.
+#[inline(always)]
+fn lanes_of(v: [f32; LANES]) -> f32x8 {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        wide::bytemuck::cast(safe_arch::set_m256(
+            v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0],
+        ))
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        f32x8::new(v)
+    }
+}
+
+/// Most chunks one skip test covers.
+const MAX_SPAN: u32 = 8;
+
+/// `SsroConstants::edge` of [`ssro_core::EdgePolicy::Visible`].
+const EDGE_VISIBLE: u32 = 0;
+
+/// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
+/// [`ssro::visibility_with`] gives it. The per-pixel set-up runs on eight pixels at once
+/// ([`march_starts`]), the march on eight samples at once ([`march_samples`]).
+pub fn visibility_row(
+    y: u32,
+    layers: DepthLayers,
+    normals: &[Vec3],
+    c: &SsroConstants,
+    rays: &RayTable,
+    hiz: Option<&MinDepthPyramid>,
+    out: &mut [u8],
+) {
+    let w = c.width;
+    let row = (y * w) as usize..((y + 1) * w) as usize;
+    let depth = &layers.first[row.clone()];
+    let normals = &normals[row];
+    if c.edge != EDGE_VISIBLE {
+        // The other edge policies read beyond the image: the scalar march.
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = ssro::visibility_with(x as u32, y, layers, normals[x], c, rays).code();
+        }
+        return;
+    }
+    let hiz = hiz.filter(|h| !h.is_empty());
+    let mut x0 = 0usize;
+    while x0 < w as usize {
+        let n = (w as usize - x0).min(LANES);
+        let starts: [Start; LANES] = if n == LANES {
+            march_starts(
+                x0 as u32,
+                y,
+                &depth[x0..x0 + LANES],
+                &normals[x0..x0 + LANES],
+                c,
+                rays,
+            )
+        } else {
+            std::array::from_fn(|l| {
+                let x = (x0 + l.min(n - 1)) as u32;
+                let m = march_start(
+                    x,
+                    y,
+                    depth[x as usize],
+                    normals[x as usize],
+                    c,
+                    rays,
+                    &mut (),
+                );
+                m.map(|m| {
+                    let skip = cone_half_space(m.p, m.n, m.cos_t);
+                    (m, skip)
+                })
+            })
+        };
+        for (l, start) in starts.iter().take(n).enumerate() {
+            let x = (x0 + l) as u32;
+            out[x as usize] = match start {
+                Err(v) => *v,
+                Ok((m, skip)) => march_samples(x, y, m, hiz.zip(*skip), layers, c, rays),
+            }
+            .code();
+        }
+        x0 += n;
+    }
+}
+
+/// A pixel's [`MarchStart`] and [`ssro::SkipPlane`], or its verdict.
+type Start = Result<(MarchStart, Option<SkipPlane>), Visibility>;
+
+/// The march of one pixel from its start, eight samples at a time, skipping runs of
+/// samples that the pyramid shows cannot block.
+#[inline]
+fn march_samples(
+    x: u32,
+    y: u32,
+    m: &MarchStart,
+    skip: Option<(&MinDepthPyramid, SkipPlane)>,
+    layers: DepthLayers,
+    c: &SsroConstants,
+    rays: &RayTable,
+) -> Visibility {
+    let w = c.width;
+    let depth = layers.first;
+    let second = if c.layer2 != 0 { layers.second } else { None };
+    let splat = f32x8::splat;
+    let (wf, hf) = (splat(w as f32), splat(c.height as f32));
+    let (xf, yf) = (splat(x as f32), splat(y as f32));
+    let zero = splat(0.0);
+    let (sx, sy, dx, dy) = (splat(m.s.x), splat(m.s.y), splat(m.d.x), splat(m.d.y));
+    let (jv, step) = (splat(m.j), splat(c.step_px));
+    let (px, py, pz) = (splat(m.p.x), splat(m.p.y), splat(m.p.z));
+    let (nx, ny, nz) = (splat(m.n.x), splat(m.n.y), splat(m.n.z));
+    let (cos_t, radius) = (splat(m.cos_t), splat(c.radius));
+    let (one, two, half) = (splat(1.0), splat(2.0), splat(0.5));
+    let (ptx, pty) = (splat(c.tx), splat(c.ty));
+    let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let wi = i32x8::splat(w as i32);
+    // The first chunk holds the pixel's own neighbourhood, which rarely passes.
+    let (mut span, mut wait, mut fails) = (1u32, 1u32, 0u32);
+    let mut i0 = 0u32;
+    while i0 < m.count {
+        // Empty space: when the nearest depth over the texels of a run of samples lies
+        // beyond the plane that holds every blocking sample, none of them can block. A
+        // run that passes doubles the next (up to 8 chunks), one that fails falls back
+        // to one chunk, and a chunk that fails is tested sample by sample.
+        match &skip {
+            Some(_) if wait > 0 => wait -= 1,
+            Some((h, sp)) => {
+                let n = (span * LANES as u32).min(m.count - i0);
+                match run_cannot_block(m, c, i0, i0 + n - 1, sp, h, rays) {
+                    Some(leaves) => {
+                        if leaves {
+                            break;
+                        }
+                        i0 += n;
+                        span = (span * 2).min(MAX_SPAN);
+                        fails = 0;
+                        continue;
+                    }
+                    None if span > 1 => {
+                        span = 1;
+                        continue;
+                    }
+                    // Near geometry: test less often while tests keep failing.
+                    None => {
+                        fails = (fails + 1).min(3);
+                        wait = (1 << fails) - 1;
+                    }
+                }
+            }
+            None => {}
+        }
+        // Sample positions `s + (i + j) step d` (`i` is exact in f32) and their texels.
+        let a = (splat(i0 as f32) + lane + jv) * step;
+        let tx = (sx + a * dx).floor();
+        let ty = (sy + a * dy).floor();
+        let inside = tx.simd_ge(zero) & ty.simd_ge(zero) & tx.simd_lt(wf) & ty.simd_lt(hf);
+        let own = tx.simd_eq(xf) & ty.simd_eq(yf);
+        let reads = inside & !own;
+        // The reads (lanes that read nothing read the own pixel, and are masked below).
+        let (fx, fy) = (reads.select(tx, xf), reads.select(ty, yf));
+        let (cx, cy) = (fx.fast_trunc_int(), fy.fast_trunc_int());
+        let texel = (cy * wi + cx).to_array();
+        let (cxa, cya) = (cx.to_array(), cy.to_array());
+        let z = lanes_of(std::array::from_fn(|l| depth[texel[l] as usize]));
+        // The texels' pixel rays, operation for operation as `pixel_center_ndc` and the
+        // `RayTable` compute them (cheaper here than 16 more reads).
+        let ux = ((two * (fx + half)) / wf - one) * ptx;
+        let vy = (one - (two * (fy + half)) / hf) * pty;
+        // `reconstruct_with(..) - p` and `is_blocked`, operation for operation.
+        let wx = ux * z - px;
+        let wy = vy * z - py;
+        let wz = -z - pz;
+        let len = (wx * wx + wy * wy + wz * wz).sqrt();
+        let dot = nx * wx + ny * wy + nz * wz;
+        let hit = reads & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
+        // Only samples `i < count` exist.
+        let left = m.count - i0;
+        let exist = if left >= LANES as u32 {
+            0xff
+        } else {
+            (1u32 << left) - 1
+        };
+        let mut blocked = hit.to_bitmask() & exist;
+        // The first blocking sample decides, unless the ray passes behind it.
+        while blocked != 0 {
+            let l = blocked.trailing_zeros() as usize;
+            blocked &= blocked - 1;
+            let (bx, by) = (cxa[l] as u32, cya[l] as u32);
+            let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
+            if !passes_behind(
+                m,
+                z.to_array()[l],
+                texel[l] as usize,
+                second,
+                c,
+                at,
+                &mut (),
+            ) {
+                return Visibility::Occluded;
+            }
+        }
+        // Samples inside the image are a prefix of the march: past the border, done.
+        if inside.to_bitmask() != 0xff {
+            break;
+        }
+        i0 += LANES as u32;
+    }
+    Visibility::Visible
+}
+
+/// Whether none of samples `i0..=i1` can block ([`ssro::SkipPlane::region_cannot_block`]
+/// over the texels they read): `Some(leaves)` if so, with `leaves` telling whether the
+/// last of them is outside the image (the march ends there), `None` if some may block.
+#[inline(always)]
+fn run_cannot_block(
+    m: &ssro::MarchStart,
+    c: &SsroConstants,
+    i0: u32,
+    i1: u32,
+    sp: &SkipPlane,
+    h: &MinDepthPyramid,
+    rays: &RayTable,
+) -> Option<bool> {
+    // The first and last positions, as the lanes compute them; the samples between lie
+    // in their bounding box (positions are monotone).
+    let a = m.position(i0, c).floor();
+    let b = m.position(i1, c).floor();
+    let (wm, hm) = ((c.width - 1) as f32, (c.height - 1) as f32);
+    let leaves = !(b.x >= 0.0 && b.y >= 0.0 && b.x <= wm && b.y <= hm);
+    // The box clamped to the image: the texels inside it that the samples read.
+    let (lx, ly) = (a.x.min(b.x).max(0.0), a.y.min(b.y).max(0.0));
+    let (hx, hy) = (a.x.max(b.x).min(wm), a.y.max(b.y).min(hm));
+    if !(lx <= hx && ly <= hy) {
+        return None;
+    }
+    let (x0, y0, x1, y1) = (lx as i32, ly as i32, hx as i32, hy as i32);
+    let (x0, y0, x1, y1) = (x0 as u32, y0 as u32, x1 as u32, y1 as u32);
+    let zmin = h.min_over(x0, y0, x1, y1);
+    let (cols, rows) = (rays.columns(), rays.rows());
+    let ux = (cols[x0 as usize], cols[x1 as usize]);
+    let vy = (rows[y1 as usize], rows[y0 as usize]);
+    sp.region_cannot_block(zmin, ux, vy).then_some(leaves)
+}
+
+/// [`march_start`] and [`cone_half_space`] of the eight pixels `x0..x0 + 8` of row `y`
+/// at once: every operation of the scalar functions, in their order, on eight lanes
+/// (a test holds them equal bit for bit). `depth` and `normals` are those eight pixels'.
+#[inline]
+fn march_starts(
+    x0: u32,
+    y: u32,
+    depth: &[f32],
+    normals: &[Vec3],
+    c: &SsroConstants,
+    rays: &RayTable,
+) -> [Start; LANES] {
+    let splat = f32x8::splat;
+    let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
+    // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
+    let max0 = |v: f32x8| v.simd_gt(zero).select(v, zero);
+    let z = lanes_of(std::array::from_fn(|l| depth[l]));
+    let surface = z.simd_gt(splat(ssro::NO_SURFACE));
+    // reconstruct_with
+    let ux = lanes_of(std::array::from_fn(|l| rays.columns()[x0 as usize + l]));
+    let (px, py, pz) = (ux * z, splat(rays.rows()[y as usize]) * z, -z);
+    // n = normal.normalize()
+    let nx = lanes_of(std::array::from_fn(|l| normals[l].x));
+    let ny = lanes_of(std::array::from_fn(|l| normals[l].y));
+    let nz = lanes_of(std::array::from_fn(|l| normals[l].z));
+    let r = one / (nx * nx + ny * ny + nz * nz).sqrt();
+    let (nx, ny, nz) = (nx * r, ny * r, nz * r);
+    // v = (-p).normalize(), cos_a = n.v
+    let (vx, vy, vz) = (-px, -py, -pz);
+    let r = one / (vx * vx + vy * vy + vz * vz).sqrt();
+    let (vx, vy, vz) = (vx * r, vy * r, vz * r);
+    let cos_a = nx * vx + ny * vy + nz * vz;
+    // blocking_threshold
+    let occluded = !cos_a.simd_gt(zero);
+    let within_bias = cos_a.simd_ge(splat(c.cos_bias));
+    let sin_a = max0(one - cos_a * cos_a).sqrt();
+    let cos_t = cos_a * splat(c.cos_bias) + sin_a * splat(c.sin_bias);
+    // march_direction
+    let zz = -pz;
+    let dx = nx + nz * px / zz;
+    let dy = -(ny + nz * py / zz);
+    let dlen = (dx * dx + dy * dy).sqrt();
+    let no_dir = dlen.simd_lt(splat(ssro::MIN_MARCH_DIR));
+    let (dx, dy) = (dx / dlen, dy / dlen);
+    // start_offset (integer hashing: per pixel)
+    let j = lanes_of(std::array::from_fn(|l| {
+        ssro::start_offset(x0 + l as u32, y, c)
+    }));
+    // march_limit
+    let len = (px * px + py * py + pz * pz).sqrt();
+    let sin_delta = splat(c.radius) / len;
+    let mut unbounded = !sin_delta.simd_lt(one);
+    let cos_delta = (one - sin_delta * sin_delta).sqrt();
+    let cos_lim = cos_delta * splat(c.cos_margin) - sin_delta * splat(c.sin_margin);
+    unbounded |= !cos_lim.simd_gt(zero);
+    let (x0x, x0y, x0z) = (px / zz, py / zz, pz / zz);
+    let ex = two * dx * splat(c.tx) / splat(c.width as f32);
+    let ey = splat(-2.0) * dy * splat(c.ty) / splat(c.height as f32);
+    let a = x0x * x0x + x0y * x0y + x0z * x0z;
+    let b = x0x * ex + x0y * ey + x0z * zero;
+    let ee = ex * ex + ey * ey + zero * zero;
+    let s2 = one - cos_lim * cos_lim;
+    let qa = b * b - cos_lim * cos_lim * a * ee;
+    unbounded |= !qa.simd_lt(zero);
+    let qb = two * a * b * s2;
+    let qc = a * a * s2;
+    let t_max = (-qb - max0(qb * qb - splat(4.0) * qa * qc).sqrt()) / (two * qa);
+    let n = (t_max / splat(c.step_px) - j).floor() + two;
+    unbounded |= !n.simd_lt(splat(c.max_samples as f32));
+    let count = max0(n).fast_trunc_int().to_array();
+    // cone_half_space
+    let tx = nx * cos_a - vx;
+    let ty = ny * cos_a - vy;
+    let tz = nz * cos_a - vz;
+    let tl = (tx * tx + ty * ty + tz * tz).sqrt();
+    let flat = !tl.simd_gt(splat(1e-6));
+    let (tx, ty, tz) = (tx / tl, ty / tl, tz / tl);
+    let sin_t = max0(one - cos_t * cos_t).sqrt();
+    let (se, ce) = (splat(ssro::SKIP_SIN), splat(ssro::SKIP_COS));
+    let cos_w = cos_t * ce - sin_t * se;
+    let sin_w = sin_t * ce + cos_t * se;
+    let no_plane = flat | !cos_w.simd_gt(splat(0.01));
+    let (mx, my, mz) = (
+        sin_w * nx - cos_w * tx,
+        sin_w * ny - cos_w * ty,
+        sin_w * nz - cos_w * tz,
+    );
+    let limit = (mx * px + my * py + mz * pz) - splat(1e-4) * len;
+
+    let arr = |v: f32x8| v.to_array();
+    let (px, py, pz, nx, ny, nz) = (arr(px), arr(py), arr(pz), arr(nx), arr(ny), arr(nz));
+    let (cos_t, dx, dy, j) = (arr(cos_t), arr(dx), arr(dy), arr(j));
+    let (mx, my, mz, limit) = (arr(mx), arr(my), arr(mz), arr(limit));
+    let (surface, occluded, within_bias, no_dir, unbounded, no_plane) = (
+        surface.to_bitmask(),
+        occluded.to_bitmask(),
+        within_bias.to_bitmask(),
+        no_dir.to_bitmask(),
+        unbounded.to_bitmask(),
+        no_plane.to_bitmask(),
+    );
+    std::array::from_fn(|l| {
+        let bit = |mask: u32| mask >> l & 1 != 0;
+        if !bit(surface) {
+            return Err(Visibility::NoSurface);
+        }
+        if bit(occluded) {
+            return Err(Visibility::Occluded);
+        }
+        if bit(within_bias) || bit(no_dir) {
+            return Err(Visibility::Visible);
+        }
+        let x = x0 + l as u32;
+        let p = Vec3::new(px[l], py[l], pz[l]);
+        let m = MarchStart {
+            p,
+            n: Vec3::new(nx[l], ny[l], nz[l]),
+            cos_t: cos_t[l],
+            d: Vec2::new(dx[l], dy[l]),
+            s: Vec2::new(x as f32 + 0.5, y as f32 + 0.5),
+            j: j[l],
+            count: if bit(unbounded) {
+                c.max_samples
+            } else {
+                count[l] as u32
+            },
+        };
+        let skip = (!bit(no_plane)).then(|| SkipPlane {
+            m: Vec3::new(mx[l], my[l], mz[l]),
+            limit: limit[l],
+        });
+        Ok((m, skip))
+    })
+}
