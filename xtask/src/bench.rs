@@ -232,6 +232,7 @@ struct Row {
     step_px: f32,
     radius: f32,
     cpu_ssro_ms: Stat,
+    cpu_plain_march_ms: Stat,
     gpu_ssro_ms: Option<Stat>,
     cpu_frame_ms: Stat,
     gpu_frame_ms: Option<Stat>,
@@ -259,14 +260,27 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
     let t = Instant::now();
     let _ = SceneBvh::build(&p.scene)?;
     let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
-    let mut vis = None;
+    // The pass as a renderer runs it frame after frame: storage kept, nothing allocated.
+    let mut pass = ssro_cpu::CpuSsro::new();
+    let mut vis = VisibilityMap {
+        width: 0,
+        height: 0,
+        data: vec![],
+    };
     let cpu_ssro = measure(reps, || {
-        vis = Some(ssro_cpu::ssro_pass(&g, &k)?);
+        pass.run(&g, &k, &mut vis)?;
         Ok(())
     })?;
-    let vis = vis.expect("measured");
+    // The same pass without the empty-space skip: every sample of the plain march read.
+    pass.skip_empty = false;
+    let mut plain_vis = vis.clone();
+    let cpu_plain = measure(reps, || {
+        pass.run(&g, &k, &mut plain_vis)?;
+        Ok(())
+    })?;
     // Nothing gets faster by changing results: the timed output is the specification's.
-    if vis != ssro_conformance::run::spec(&g, &k) {
+    let spec = ssro_conformance::run::spec(&g, &k);
+    if vis != spec || plain_vis != spec {
         bail!(
             "{}: the timed CPU visibility differs from the core functions",
             c.name
@@ -329,6 +343,7 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
         speedup_vs_reference: reference_ms.median / cpu_ssro.median,
         cpu_ns_per_tested_sample: cpu_ssro.median * 1e6 / stats.tested.max(1) as f64,
         cpu_ssro_ms: cpu_ssro,
+        cpu_plain_march_ms: cpu_plain,
         gpu_ssro_ms: gpu_ssro,
         cpu_frame_ms: cpu_frame,
         gpu_frame_ms: gpu_frame,
@@ -340,6 +355,19 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
         tested_per_pixel: stats.tested as f64 / px,
         gpu_vs_cpu_mismatch: mismatch,
     })
+}
+
+/// The SIMD level this binary was compiled for (what the CPU pass's lanes run on).
+fn build_target() -> &'static str {
+    if cfg!(target_feature = "avx512f") {
+        "AVX-512"
+    } else if cfg!(target_feature = "avx2") {
+        "AVX2 (x86-64-v3)"
+    } else if cfg!(target_feature = "sse4.1") {
+        "SSE4 (x86-64-v2)"
+    } else {
+        "baseline SIMD"
+    }
 }
 
 /// Streams through 256 MiB on every core: the memory bandwidth the bound uses, measured.
@@ -518,15 +546,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method())
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     for r in &rows {
         let bound_ms = bound_ms_of(r);
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
-            r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max,
+            r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), r.reference_ms.median, r.speedup_vs_reference,
             r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms
         );
@@ -536,9 +564,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a 2048x1024 float image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a 2048x1024 float image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that a min-depth pyramid proves cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
+        build_target(),
     );
     println!("{table}");
 
@@ -687,6 +716,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let report = json!({
         "quick": quick,
         "reps": reps,
+        "build_target": build_target(),
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),

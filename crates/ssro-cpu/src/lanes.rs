@@ -1,21 +1,23 @@
-//! The CPU's march over eight samples at once.
+//! The CPU's SSRO pass: the set-up on eight pixels and the march on eight samples at once.
 //!
-//! [`visibility_lanes`] computes exactly what [`ssro_core::ssro::visibility_with`]
-//! computes, bit for bit: the same per-pixel set-up ([`march_start`]), and per sample the
-//! same float operations in the same order, only laid out as eight lanes so that the
-//! compiler turns them into SIMD. What it does differently is the order of *work*, never
-//! of results: a chunk of eight samples is read and tested before the first blocking one
-//! (in sample order) decides, and the samples after it in the chunk are thrown away.
+//! [`visibility_row`] computes exactly what [`ssro_core::ssro::visibility_with`] computes,
+//! bit for bit: per pixel the operations of [`march_start`] (in [`march_starts`], eight
+//! pixels to a vector), per sample the same float operations in the same order, only laid
+//! out as eight lanes (the `wide` crate's `f32x8`). What differs is the order of *work*,
+//! never of results:
+//! - a chunk of eight samples is read and tested at once, and the first blocking one in
+//!   sample order decides; the samples after it are thrown away. The sample positions of
+//!   one march are monotone along its direction (a product and a sum of monotone
+//!   roundings), so the samples inside the image are a prefix of the march and the first
+//!   one outside ends it, as in the scalar loop;
+//! - a blocking sample with a known back is handed to [`passes_behind`], the very function
+//!   the scalar march calls;
+//! - runs of samples that provably cannot block are not read at all: the nearest depth
+//!   over their texels ([`MinDepthPyramid`]) lies behind the pixel's
+//!   [`ssro::SkipPlane`].
 //!
-//! Two facts make the chunks exact:
-//! - the sample positions of one march are monotone along its direction (a product and a
-//!   sum of monotone roundings), so the samples inside the image are a prefix of the
-//!   march: the first sample outside ends it, as in the scalar loop;
-//! - a blocking sample with a known back ([`passes_behind`]) is handed to the very
-//!   function the scalar march calls.
-//!
-//! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image
-//! and go to the scalar march.
+//! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
+//! go to the scalar march.
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -31,8 +33,8 @@ use crate::hiz::MinDepthPyramid;
 pub const LANES: usize = 8;
 
 /// Eight values read one by one, as one vector. With AVX they are inserted in registers:
-/// going through memory (`f32x8::new` of an array) stalls on store forwarding, which
-/// cost more than the rest of a chunk.
+/// going through memory (`f32x8::new` of an array) stalls on store forwarding, the
+/// hottest instruction of the pass in a profile.
 #[inline(always)]
 fn lanes_of(v: [f32; LANES]) -> f32x8 {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]

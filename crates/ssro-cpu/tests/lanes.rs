@@ -1,0 +1,281 @@
+//! The CPU pass's fast march (eight lanes, batched set-up, empty-space skipping) against
+//! the core's scalar march: the same verdict at every pixel, bit for bit, whatever the
+//! parameters; and the pieces it rests on: the skip plane holds every blocking sample,
+//! the pyramid's minimum is never above the true one, storage is reused.
+
+use glam::Vec3;
+use ssro_core::builtin;
+use ssro_core::ssro::{
+    self, cone_half_space, is_blocked, DepthLayers, VisibilityMap, SKIP_CONE_MARGIN, SKIP_COS,
+    SKIP_SIN,
+};
+use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
+use ssro_cpu::hiz::MinDepthPyramid;
+use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
+
+/// The core's scalar march over every pixel: the definition.
+fn scalar(g: &GBuffer, c: &SsroConstants) -> Vec<u8> {
+    let proj = c.projection();
+    (0..g.height)
+        .flat_map(|y| (0..g.width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let n = g.normal[(y * g.width + x) as usize];
+            ssro::visibility_with(x, y, DepthLayers::of(g), n, c, &proj).code()
+        })
+        .collect()
+}
+
+fn variants(radius: f32) -> Vec<(&'static str, SsroParams)> {
+    let base = SsroParams {
+        radius,
+        ..SsroParams::default()
+    };
+    vec![
+        ("paper", base),
+        (
+            "infinite radius",
+            SsroParams {
+                radius: f32::INFINITY,
+                ..base
+            },
+        ),
+        (
+            "step 1",
+            SsroParams {
+                step_px: 1.0,
+                ..base
+            },
+        ),
+        (
+            "step 12, 7 samples",
+            SsroParams {
+                step_px: 12.0,
+                max_samples: 7,
+                ..base
+            },
+        ),
+        (
+            "step 2.5, no bias",
+            SsroParams {
+                step_px: 2.5,
+                bias_deg: 0.0,
+                ..base
+            },
+        ),
+        (
+            "jitter",
+            SsroParams {
+                jitter: true,
+                seed: 7,
+                ..base
+            },
+        ),
+        (
+            "thickness",
+            SsroParams {
+                thickness: 0.3,
+                thickness_per_depth: 0.05,
+                ..base
+            },
+        ),
+        (
+            "second layer",
+            SsroParams {
+                second_layer: true,
+                ..base
+            },
+        ),
+        (
+            "fade",
+            SsroParams {
+                edge: EdgePolicy::Fade,
+                ..base
+            },
+        ),
+        (
+            "clamp",
+            SsroParams {
+                edge: EdgePolicy::Clamp,
+                ..base
+            },
+        ),
+    ]
+}
+
+#[test]
+fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
+    // A width that is not a multiple of the eight lanes, so the row tails run too.
+    let (w, h) = (203, 157);
+    let mut checked = 0;
+    for name in builtin::SCENES {
+        let b = builtin::scene(name).unwrap();
+        let cam = b.scene.default_camera(w, h).unwrap();
+        let bvh = SceneBvh::build(&b.scene).unwrap();
+        let g = render_gbuffer_layers(&bvh, &cam, true, None).unwrap();
+        for (what, params) in variants(b.radius) {
+            let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+            let expected = scalar(&g, &c);
+            for skip in [true, false] {
+                let mut pass = CpuSsro::new();
+                pass.skip_empty = skip;
+                let mut out = VisibilityMap {
+                    width: 0,
+                    height: 0,
+                    data: vec![],
+                };
+                pass.run(&g, &c, &mut out).unwrap();
+                let differ = out
+                    .data
+                    .iter()
+                    .zip(&expected)
+                    .filter(|(a, b)| a != b)
+                    .count();
+                assert_eq!(
+                    differ, 0,
+                    "{name}, {what}, skip {skip}: {differ} pixels differ from the scalar march"
+                );
+                checked += 1;
+            }
+            // Not a vacuous comparison: every case has both verdicts.
+            assert!(
+                expected.contains(&0) && expected.contains(&255),
+                "{name}, {what}"
+            );
+        }
+    }
+    assert_eq!(checked, 3 * 10 * 2);
+}
+
+#[test]
+fn the_skip_constants_are_the_sine_and_cosine_of_the_margin() {
+    let (s, c) = SKIP_CONE_MARGIN.sin_cos();
+    assert_eq!(SKIP_SIN, s);
+    assert_eq!(SKIP_COS, c);
+}
+
+/// A small deterministic generator for the property tests.
+struct Rng(u32);
+impl Rng {
+    fn next(&mut self) -> f32 {
+        self.0 = ssro::pcg_hash(self.0);
+        self.0 as f32 / u32::MAX as f32
+    }
+    fn unit(&mut self) -> Vec3 {
+        loop {
+            let v = Vec3::new(self.next(), self.next(), self.next()) * 2.0 - 1.0;
+            if v.length_squared() > 0.01 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        }
+    }
+}
+
+#[test]
+fn every_sample_the_blocked_test_blocks_lies_in_the_skip_half_space() {
+    let mut rng = Rng(1);
+    let (mut blocked, mut planes) = (0, 0);
+    for _ in 0..20_000 {
+        let p = Vec3::new(
+            rng.next() * 8.0 - 4.0,
+            rng.next() * 8.0 - 4.0,
+            -0.5 - 20.0 * rng.next(),
+        );
+        let mut n = rng.unit();
+        if n.dot(-p) < 0.0 {
+            n = -n;
+        }
+        let cos_a = n.dot((-p).normalize());
+        let bias = rng.next() * 0.1;
+        let cos_t = (cos_a.acos() - bias).max(0.0).cos();
+        let Some(sp) = cone_half_space(p, n, cos_t) else {
+            continue;
+        };
+        planes += 1;
+        for _ in 0..20 {
+            // Samples near the cone's surface, where rounding decides.
+            let w = rng.unit() * (0.001 + 10.0 * rng.next());
+            if is_blocked(n, w, cos_t, f32::INFINITY) {
+                blocked += 1;
+                assert!(sp.m.dot(w) > 0.0, "p {p} n {n} cos_t {cos_t} w {w}");
+                // And the region test never skips a region that holds it.
+                let q = (p + w) / -(p + w).z;
+                let z = -(p + w).z;
+                assert!(!sp.region_cannot_block(z, (q.x, q.x), (q.y, q.y)));
+            }
+        }
+    }
+    assert!(
+        planes > 10_000 && blocked > 10_000,
+        "{planes} planes, {blocked} blocked"
+    );
+}
+
+#[test]
+fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
+    let (w, h) = (61u32, 37u32);
+    let mut rng = Rng(9);
+    let depth: Vec<f32> = (0..w * h)
+        .map(|_| {
+            if rng.next() < 0.2 {
+                ssro::NO_SURFACE
+            } else {
+                1.0 + 10.0 * rng.next()
+            }
+        })
+        .collect();
+    let mut pyr = MinDepthPyramid::new();
+    pyr.build(&depth, w, h);
+    let mut tight = 0;
+    for _ in 0..5_000 {
+        let (a, b) = (
+            (rng.next() * w as f32) as u32,
+            (rng.next() * w as f32) as u32,
+        );
+        let (c, d) = (
+            (rng.next() * h as f32) as u32,
+            (rng.next() * h as f32) as u32,
+        );
+        let (x0, x1, y0, y1) = (a.min(b), a.max(b), c.min(d), c.max(d));
+        let depth = &depth;
+        let truth = (y0..=y1)
+            .flat_map(|y| (x0..=x1).map(move |x| depth[(y * w + x) as usize]))
+            .filter(|&z| z > ssro::NO_SURFACE)
+            .fold(f32::MAX, f32::min);
+        let got = pyr.min_over(x0, y0, x1, y1);
+        assert!(
+            got <= truth,
+            "rect {x0}..={x1} x {y0}..={y1}: {got} > {truth}"
+        );
+        tight += (got == truth) as u32;
+    }
+    // A bound that is never attained would pass the test above trivially.
+    assert!(tight > 500, "the bound is rarely tight: {tight} of 5000");
+    // On one whole tile of a level it is exact.
+    for level in 1..6u32 {
+        let t = 1u32 << level;
+        let (x0, y0) = (t, 0);
+        let (x1, y1) = ((2 * t - 1).min(w - 1), (t - 1).min(h - 1));
+        let truth = (y0..=y1)
+            .flat_map(|y| (x0..=x1).map(move |x| (x, y)))
+            .map(|(x, y)| depth[(y * w + x) as usize])
+            .filter(|&z| z > ssro::NO_SURFACE)
+            .fold(f32::MAX, f32::min);
+        assert_eq!(pyr.min_over(x0, y0, x1, y1), truth, "level {level}");
+    }
+    // The same size again: the pass keeps its storage.
+    let b = builtin::scene("boxes").unwrap();
+    let cam = b.scene.default_camera(96, 64).unwrap();
+    let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
+    let c = SsroConstants::new(&SsroParams::default(), &cam.projection()).unwrap();
+    let mut pass = CpuSsro::new();
+    let mut out = VisibilityMap {
+        width: 0,
+        height: 0,
+        data: vec![],
+    };
+    pass.run(&g, &c, &mut out).unwrap();
+    let (ptr, first) = (out.data.as_ptr(), out.clone());
+    pass.run(&g, &c, &mut out).unwrap();
+    assert_eq!(out.data.as_ptr(), ptr);
+    assert_eq!(out, first);
+}
