@@ -90,6 +90,13 @@ impl GBuffer {
     /// Checks sizes, that depths are finite and >= 0, and that every surface pixel
     /// has a finite, non-zero normal. NaNs anywhere are errors.
     pub fn validate(&self) -> Result<()> {
+        self.validate_layout()?;
+        self.validate_pixels(0..self.len())
+    }
+
+    /// [`GBuffer::validate`] less the per-pixel checks of [`GBuffer::validate_pixels`]:
+    /// resolution, buffer sizes, and the second depth layer where there is one.
+    pub fn validate_layout(&self) -> Result<()> {
         crate::camera::validate_resolution(self.width, self.height)?;
         let n = self.len();
         if self.depth.len() != n || self.normal.len() != n || self.material.len() != n {
@@ -121,7 +128,30 @@ impl GBuffer {
                 ));
             }
         }
-        for (i, (&z, n)) in self.depth.iter().zip(&self.normal).enumerate() {
+        Ok(())
+    }
+
+    /// The per-pixel half of [`GBuffer::validate`] over the pixel indices `range`: depth
+    /// finite and not negative, and a finite, non-zero normal wherever there is a surface.
+    /// Split out so that a pass can check its rows in parallel; the sizes must already
+    /// have been checked (`validate` does both).
+    pub fn validate_pixels(&self, range: std::ops::Range<usize>) -> Result<()> {
+        let (depth, normal) = (&self.depth[range.clone()], &self.normal[range.clone()]);
+        // Branch-free over the whole range (it vectorizes); the slow search for the
+        // message only runs when something is wrong.
+        let ok = |z: f32, n: Vec3| {
+            let l = n.length_squared();
+            (z.is_finite() & (z >= 0.0)) & (!(z > NO_SURFACE) | (n.is_finite() & (l > 1e-12)))
+        };
+        let all = depth
+            .iter()
+            .zip(normal)
+            .fold(true, |acc, (&z, &n)| acc & ok(z, n));
+        if all {
+            return Ok(());
+        }
+        for (k, (&z, n)) in depth.iter().zip(normal).enumerate() {
+            let i = range.start + k;
             if !(z.is_finite() && z >= 0.0) {
                 return Err(Error::param("depth", format!("pixel {i} has depth {z}")));
             }

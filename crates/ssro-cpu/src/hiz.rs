@@ -80,6 +80,17 @@ impl MinDepthPyramid {
         }
     }
 
+    /// Number of levels above the image (level 0).
+    pub fn levels(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Level `l` (`1..=levels()`): its texels, row-major, and its width.
+    pub fn level(&self, l: usize) -> (&[f32], u32) {
+        let (off, w, h) = self.levels[l - 1];
+        (&self.data[off..off + (w * h) as usize], w)
+    }
+
     /// Whether there are no levels (a one-texel image).
     pub fn is_empty(&self) -> bool {
         self.levels.is_empty()

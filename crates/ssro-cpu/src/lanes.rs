@@ -49,8 +49,14 @@ fn lanes_of(v: [f32; LANES]) -> f32x8 {
     }
 }
 
-/// Most chunks one skip test covers.
-const MAX_SPAN: u32 = 8;
+/// The coarsest pyramid level the skip reads (tiles of 32 px: chunks of eight samples at
+/// steps up to about 4 px). With coarser tiles (longer steps) a box of 2 x 2 tiles rarely
+/// lies behind the plane and the tests cost more than they save: measured here on the
+/// dragon at step 12, 15% slower with the skip than without.
+pub const MAX_SKIP_LEVEL: i32 = 5;
+
+/// The tile width of [`MAX_SKIP_LEVEL`] in pixels.
+pub const MAX_SKIP_TILE_PX: f32 = (1 << MAX_SKIP_LEVEL) as f32;
 
 /// `SsroConstants::edge` of [`ssro_core::EdgePolicy::Visible`].
 const EDGE_VISIBLE: u32 = 0;
@@ -152,40 +158,29 @@ fn march_samples(
     let (ptx, pty) = (splat(c.tx), splat(c.ty));
     let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     let wi = i32x8::splat(w as i32);
-    // The first chunk holds the pixel's own neighbourhood, which rarely passes.
-    let (mut span, mut wait, mut fails) = (1u32, 1u32, 0u32);
+    let window = skip.and_then(|(h, sp)| SkipWindow::new(m, c, h, sp));
+    let (mut pass_bits, mut leave_bits, mut win_end) = (0u32, 0u32, 0u32);
     let mut i0 = 0u32;
     while i0 < m.count {
-        // Empty space: when the nearest depth over the texels of a run of samples lies
-        // beyond the plane that holds every blocking sample, none of them can block. A
-        // run that passes doubles the next (up to 8 chunks), one that fails falls back
-        // to one chunk, and a chunk that fails is tested sample by sample.
-        match &skip {
-            Some(_) if wait > 0 => wait -= 1,
-            Some((h, sp)) => {
-                let n = (span * LANES as u32).min(m.count - i0);
-                match run_cannot_block(m, c, i0, i0 + n - 1, sp, h, rays) {
-                    Some(leaves) => {
-                        if leaves {
-                            break;
-                        }
-                        i0 += n;
-                        span = (span * 2).min(MAX_SPAN);
-                        fails = 0;
-                        continue;
+        // Empty space: the next eight chunks are tested at once (one chunk per lane), so
+        // that whether to read a chunk is a bit ready long before it is needed, not a
+        // branch on a long chain of arithmetic. The first chunk holds the pixel's own
+        // neighbourhood and rarely passes: it is read without a test.
+        if let Some(win) = &window {
+            if i0 >= LANES as u32 {
+                if i0 >= win_end {
+                    (pass_bits, leave_bits) = win.test(m, c, i0);
+                    win_end = i0 + (LANES * LANES) as u32;
+                }
+                let k = (i0 + (LANES * LANES) as u32 - win_end) / LANES as u32;
+                if pass_bits >> k & 1 != 0 {
+                    if leave_bits >> k & 1 != 0 {
+                        break;
                     }
-                    None if span > 1 => {
-                        span = 1;
-                        continue;
-                    }
-                    // Near geometry: test less often while tests keep failing.
-                    None => {
-                        fails = (fails + 1).min(3);
-                        wait = (1 << fails) - 1;
-                    }
+                    i0 += LANES as u32;
+                    continue;
                 }
             }
-            None => {}
         }
         // Sample positions `s + (i + j) step d` (`i` is exact in f32) and their texels.
         let a = (splat(i0 as f32) + lane + jv) * step;
@@ -246,38 +241,102 @@ fn march_samples(
     Visibility::Visible
 }
 
-/// Whether none of samples `i0..=i1` can block ([`ssro::SkipPlane::region_cannot_block`]
-/// over the texels they read): `Some(leaves)` if so, with `leaves` telling whether the
-/// last of them is outside the image (the march ends there), `None` if some may block.
-#[inline(always)]
-fn run_cannot_block(
-    m: &ssro::MarchStart,
-    c: &SsroConstants,
-    i0: u32,
-    i1: u32,
-    sp: &SkipPlane,
-    h: &MinDepthPyramid,
-    rays: &RayTable,
-) -> Option<bool> {
-    // The first and last positions, as the lanes compute them; the samples between lie
-    // in their bounding box (positions are monotone).
-    let a = m.position(i0, c).floor();
-    let b = m.position(i1, c).floor();
-    let (wm, hm) = ((c.width - 1) as f32, (c.height - 1) as f32);
-    let leaves = !(b.x >= 0.0 && b.y >= 0.0 && b.x <= wm && b.y <= hm);
-    // The box clamped to the image: the texels inside it that the samples read.
-    let (lx, ly) = (a.x.min(b.x).max(0.0), a.y.min(b.y).max(0.0));
-    let (hx, hy) = (a.x.max(b.x).min(wm), a.y.max(b.y).min(hm));
-    if !(lx <= hx && ly <= hy) {
-        return None;
+/// The empty-space test of eight chunks of one pixel's march at once: for each, whether
+/// none of its samples can block ([`SkipPlane::region_cannot_block`] over the pyramid
+/// tiles that hold its texels, the same arithmetic on eight lanes), and whether its last
+/// sample is outside the image (the march ends there).
+struct SkipWindow<'a> {
+    /// The pyramid level whose tiles are at least as wide as any chunk's texel box, so
+    /// that a box spans at most 2 x 2 tiles, its storage and width in tiles.
+    level: i32,
+    tiles: &'a [f32],
+    tiles_w: i32,
+    plane: SkipPlane,
+}
+
+impl<'a> SkipWindow<'a> {
+    /// `None` where a chunk's box needs tiles coarser than [`MAX_SKIP_LEVEL`].
+    fn new(
+        m: &MarchStart,
+        c: &SsroConstants,
+        h: &'a MinDepthPyramid,
+        plane: SkipPlane,
+    ) -> Option<Self> {
+        // Eight samples span `7 step |d|` pixels along each axis, so at most that plus
+        // two texels; a level a little coarser only costs tightness.
+        let extent = 7.0 * c.step_px * m.d.x.abs().max(m.d.y.abs()) + 2.0;
+        let level = (extent.log2().ceil() as i32).clamp(1, h.levels() as i32);
+        if level > MAX_SKIP_LEVEL {
+            return None;
+        }
+        let (tiles, tiles_w) = h.level(level as usize);
+        Some(SkipWindow {
+            level,
+            tiles,
+            tiles_w: tiles_w as i32,
+            plane,
+        })
     }
-    let (x0, y0, x1, y1) = (lx as i32, ly as i32, hx as i32, hy as i32);
-    let (x0, y0, x1, y1) = (x0 as u32, y0 as u32, x1 as u32, y1 as u32);
-    let zmin = h.min_over(x0, y0, x1, y1);
-    let (cols, rows) = (rays.columns(), rays.rows());
-    let ux = (cols[x0 as usize], cols[x1 as usize]);
-    let vy = (rows[y1 as usize], rows[y0 as usize]);
-    sp.region_cannot_block(zmin, ux, vy).then_some(leaves)
+
+    /// Bits `k` of `(pass, leave)` for the chunk of samples `i0 + 8k ..= i0 + 8k + 7`.
+    #[inline]
+    fn test(&self, m: &MarchStart, c: &SsroConstants, i0: u32) -> (u32, u32) {
+        let splat = f32x8::splat;
+        let (zero, one, two, half) = (splat(0.0), splat(1.0), splat(2.0), splat(0.5));
+        let k = f32x8::new([0.0, 8.0, 16.0, 24.0, 32.0, 40.0, 48.0, 56.0]);
+        let first = splat(i0 as f32) + k;
+        let exist = first.simd_lt(splat(m.count as f32));
+        let last = (first + splat(7.0)).min(splat((m.count - 1) as f32));
+        // First and last positions, as the lanes compute them: the samples between lie
+        // in their bounding box (positions are monotone).
+        let (jv, step) = (splat(m.j), splat(c.step_px));
+        let (sx, sy, dx, dy) = (splat(m.s.x), splat(m.s.y), splat(m.d.x), splat(m.d.y));
+        let (a, b) = ((first + jv) * step, (last + jv) * step);
+        let (ax, ay) = ((sx + a * dx).floor(), (sy + a * dy).floor());
+        let (bx, by) = ((sx + b * dx).floor(), (sy + b * dy).floor());
+        let (wm, hm) = (splat((c.width - 1) as f32), splat((c.height - 1) as f32));
+        let inside = bx.simd_ge(zero) & by.simd_ge(zero) & bx.simd_le(wm) & by.simd_le(hm);
+        // The box clamped to the image: the texels in it that the samples read.
+        let (lx, ly) = (ax.min(bx).max(zero), ay.min(by).max(zero));
+        let (hx, hy) = (ax.max(bx).min(wm), ay.max(by).min(hm));
+        let nonempty = lx.simd_le(hx) & ly.simd_le(hy);
+        let (lxi, lyi) = (
+            lx.fast_trunc_int() >> self.level,
+            ly.fast_trunc_int() >> self.level,
+        );
+        let (hxi, hyi) = (
+            hx.fast_trunc_int() >> self.level,
+            hy.fast_trunc_int() >> self.level,
+        );
+        let tw = i32x8::splat(self.tiles_w);
+        let (r0, r1) = ((lyi * tw).to_array(), (hyi * tw).to_array());
+        let (c0, c1) = (lxi.to_array(), hxi.to_array());
+        // Dead lanes (empty boxes) read tile 0 and are masked below.
+        let ok = nonempty.to_bitmask();
+        let t = |l: usize, r: i32, cc: i32| {
+            if ok >> l & 1 != 0 {
+                self.tiles[(r + cc) as usize]
+            } else {
+                0.0
+            }
+        };
+        let zmin = lanes_of(std::array::from_fn(|l| t(l, r0[l], c0[l])))
+            .min(lanes_of(std::array::from_fn(|l| t(l, r0[l], c1[l]))))
+            .min(
+                lanes_of(std::array::from_fn(|l| t(l, r1[l], c0[l])))
+                    .min(lanes_of(std::array::from_fn(|l| t(l, r1[l], c1[l])))),
+            );
+        // The box corner of the largest m.q, its pixel ray computed as the `RayTable`'s.
+        let sp = &self.plane;
+        let ux = |x: f32x8| ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx);
+        let vy = |y: f32x8| (one - (two * (y + half)) / splat(c.height as f32)) * splat(c.ty);
+        let qx = ux(if sp.m.x > 0.0 { hx } else { lx });
+        let qy = vy(if sp.m.y > 0.0 { ly } else { hy });
+        let mq = splat(sp.m.x) * qx + splat(sp.m.y) * qy - splat(sp.m.z);
+        let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(splat(sp.limit));
+        let pass = exist & nonempty & (zmin.simd_eq(splat(f32::MAX)) | behind);
+        (pass.to_bitmask(), (!inside).to_bitmask())
+    }
 }
 
 /// [`march_start`] and [`cone_half_space`] of the eight pixels `x0..x0 + 8` of row `y`

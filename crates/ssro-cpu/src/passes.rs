@@ -120,14 +120,16 @@ impl CpuSsro {
         }
     }
 
-    /// Runs the pass on `g` into `out` (resized to the G-buffer if needed).
+    /// Runs the pass on `g` into `out` (resized to the G-buffer if needed). On an error
+    /// (a bad G-buffer or constants) `out` holds no meaningful result.
     pub fn run(
         &mut self,
         g: &GBuffer,
         constants: &SsroConstants,
         out: &mut VisibilityMap,
     ) -> Result<()> {
-        g.validate()?;
+        // Sizes here; the per-pixel checks run with the rows, in parallel.
+        g.validate_layout()?;
         if (g.width, g.height) != (constants.width, constants.height) {
             return Err(Error::SizeMismatch(format!(
                 "G-buffer is {}x{} but the SSRO constants describe {}x{}",
@@ -146,7 +148,10 @@ impl CpuSsro {
             self.rays = Some((proj, ssro::RayTable::new(&proj)));
         }
         let rays = &self.rays.as_ref().expect("just set").1;
-        let hiz = if self.skip_empty {
+        // The skip reads pyramid tiles as wide as eight samples; with long steps no chunk
+        // fits the finest level it uses (`lanes::MAX_SKIP_LEVEL`), so none is built.
+        let chunk_px = 7.0 * constants.step_px * std::f32::consts::FRAC_1_SQRT_2 + 2.0;
+        let hiz = if self.skip_empty && chunk_px <= crate::lanes::MAX_SKIP_TILE_PX {
             self.hiz.build(&g.depth, g.width, g.height);
             Some(&self.hiz)
         } else {
@@ -157,10 +162,14 @@ impl CpuSsro {
         out.width = g.width;
         out.height = g.height;
         out.data.resize(g.len(), 0);
-        out.data.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            visibility_row(y as u32, layers, &g.normal, constants, rays, hiz, row);
-        });
-        Ok(())
+        out.data
+            .par_chunks_mut(w)
+            .enumerate()
+            .try_for_each(|(y, row)| {
+                g.validate_pixels(y * w..(y + 1) * w)?;
+                visibility_row(y as u32, layers, &g.normal, constants, rays, hiz, row);
+                Ok(())
+            })
     }
 }
 

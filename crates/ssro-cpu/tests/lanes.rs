@@ -279,3 +279,21 @@ fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     assert_eq!(out.data.as_ptr(), ptr);
     assert_eq!(out, first);
 }
+
+#[test]
+fn the_pass_checks_every_row_of_the_gbuffer() {
+    let b = builtin::scene("boxes").unwrap();
+    let cam = b.scene.default_camera(64, 48).unwrap();
+    let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
+    let c = SsroConstants::new(&SsroParams::default(), &cam.projection()).unwrap();
+    let surface = (0..g.len()).rev().find(|&i| g.has_surface(i)).unwrap();
+    let mut bad_depth = g.clone();
+    bad_depth.depth[40 * 64 + 17] = f32::NAN;
+    let mut bad_normal = g.clone();
+    bad_normal.normal[surface] = Vec3::ZERO;
+    for (what, bad) in [("depth", bad_depth), ("normal", bad_normal)] {
+        let err = ssro_cpu::ssro_pass(&bad, &c).unwrap_err().to_string();
+        assert!(err.contains(what), "{what}: {err}");
+    }
+    assert!(ssro_cpu::ssro_pass(&g, &c).is_ok());
+}
