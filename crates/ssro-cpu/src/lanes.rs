@@ -18,6 +18,10 @@
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
+//!
+//! The eight depth reads of a chunk are one AVX2 gather (`gather`, the workspace's one
+//! `unsafe` block, after checking all eight indices against the slice); without AVX2
+//! they are eight indexed reads.
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -194,7 +198,7 @@ fn march_samples(
         let (cx, cy) = (fx.fast_trunc_int(), fy.fast_trunc_int());
         let texel = (cy * wi + cx).to_array();
         let (cxa, cya) = (cx.to_array(), cy.to_array());
-        let z = lanes_of(std::array::from_fn(|l| depth[texel[l] as usize]));
+        let z = gather::gather(depth, cy * wi + cx);
         // The texels' pixel rays, operation for operation as `pixel_center_ndc` and the
         // `RayTable` compute them (cheaper here than 16 more reads).
         let ux = ((two * (fx + half)) / wf - one) * ptx;
@@ -309,23 +313,13 @@ impl<'a> SkipWindow<'a> {
             hy.fast_trunc_int() >> self.level,
         );
         let tw = i32x8::splat(self.tiles_w);
-        let (r0, r1) = ((lyi * tw).to_array(), (hyi * tw).to_array());
-        let (c0, c1) = (lxi.to_array(), hxi.to_array());
-        // Dead lanes (empty boxes) read tile 0 and are masked below.
-        let ok = nonempty.to_bitmask();
-        let t = |l: usize, r: i32, cc: i32| {
-            if ok >> l & 1 != 0 {
-                self.tiles[(r + cc) as usize]
-            } else {
-                0.0
-            }
-        };
-        let zmin = lanes_of(std::array::from_fn(|l| t(l, r0[l], c0[l])))
-            .min(lanes_of(std::array::from_fn(|l| t(l, r0[l], c1[l]))))
-            .min(
-                lanes_of(std::array::from_fn(|l| t(l, r1[l], c0[l])))
-                    .min(lanes_of(std::array::from_fn(|l| t(l, r1[l], c1[l])))),
-            );
+        let (r0, r1) = (lyi * tw, hyi * tw);
+        // Empty boxes read tile 0 and are masked below.
+        let ok: i32x8 = wide::bytemuck::cast(nonempty);
+        let at = |r: i32x8, cc: i32x8| gather::gather(self.tiles, ok & (r + cc));
+        let zmin = at(r0, lxi)
+            .min(at(r0, hxi))
+            .min(at(r1, lxi).min(at(r1, hxi)));
         // The box corner of the largest m.q, its pixel ray computed as the `RayTable`'s.
         let sp = &self.plane;
         let ux = |x: f32x8| ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx);
@@ -355,15 +349,18 @@ fn march_starts(
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
     let max0 = |v: f32x8| v.simd_gt(zero).select(v, zero);
-    let z = lanes_of(std::array::from_fn(|l| depth[l]));
+    let z = f32x8::new(depth[..LANES].try_into().expect("eight pixels"));
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with
-    let ux = lanes_of(std::array::from_fn(|l| rays.columns()[x0 as usize + l]));
+    let cols = &rays.columns()[x0 as usize..x0 as usize + LANES];
+    let ux = f32x8::new(cols.try_into().expect("eight columns"));
     let (px, py, pz) = (ux * z, splat(rays.rows()[y as usize]) * z, -z);
     // n = normal.normalize()
-    let nx = lanes_of(std::array::from_fn(|l| normals[l].x));
-    let ny = lanes_of(std::array::from_fn(|l| normals[l].y));
-    let nz = lanes_of(std::array::from_fn(|l| normals[l].z));
+    let flat: &[f32] = wide::bytemuck::cast_slice(&normals[..LANES]);
+    let xyz = i32x8::new([0, 3, 6, 9, 12, 15, 18, 21]);
+    let nx = gather::gather(flat, xyz);
+    let ny = gather::gather(flat, xyz + i32x8::splat(1));
+    let nz = gather::gather(flat, xyz + i32x8::splat(2));
     let r = one / (nx * nx + ny * ny + nz * nz).sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
     // v = (-p).normalize(), cos_a = n.v
@@ -472,4 +469,61 @@ fn march_starts(
         });
         Ok((m, skip))
     })
+}
+
+/// Eight reads from a slice at once.
+mod gather {
+    use wide::{f32x8, i32x8};
+
+    /// `[data[idx[0]], .., data[idx[7]]]`; panics if an index is out of bounds, as
+    /// indexing does. With AVX2 one `vgatherdps` after checking all eight indices at once.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub fn gather(data: &[f32], idx: i32x8) -> f32x8 {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+        {
+            let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
+            let ok = idx.simd_ge(i32x8::ZERO) & idx.simd_lt(i32x8::splat(len));
+            assert!(ok.all(), "gather index out of bounds");
+            let v: safe_arch::m256i = wide::bytemuck::cast(idx);
+            // SAFETY: AVX2 is enabled at compile time, and every one of the eight indices
+            // was just checked to lie in `0..data.len()`, so each 4-byte read is inside
+            // `data`.
+            let r = unsafe { std::arch::x86_64::_mm256_i32gather_ps::<4>(data.as_ptr(), v.0) };
+            wide::bytemuck::cast(safe_arch::m256(r))
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
+        {
+            let i = idx.to_array();
+            f32x8::new(std::array::from_fn(|l| data[i[l] as usize]))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gather::gather;
+    use wide::i32x8;
+
+    #[test]
+    fn gather_reads_what_indexing_reads() {
+        let data: Vec<f32> = (0..100).map(|i| i as f32 * 0.5).collect();
+        let idx = [0, 99, 3, 3, 50, 7, 98, 1];
+        let got = gather(&data, i32x8::new(idx)).to_array();
+        assert_eq!(got, idx.map(|i| data[i as usize]));
+    }
+
+    #[test]
+    #[should_panic(expected = "out of bounds")]
+    fn gather_past_the_end_panics() {
+        let data = [1.0f32; 8];
+        gather(&data, i32x8::new([0, 1, 2, 3, 4, 5, 6, 8]));
+    }
+
+    #[test]
+    #[should_panic(expected = "out of bounds")]
+    fn gather_below_zero_panics() {
+        let data = [1.0f32; 8];
+        gather(&data, i32x8::new([0, 1, 2, -1, 4, 5, 6, 7]));
+    }
 }
