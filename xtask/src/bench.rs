@@ -598,6 +598,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                             .collect(),
                     ),
                     series(
+                        "CPU plain march",
+                        4,
+                        by_size
+                            .iter()
+                            .map(|r| {
+                                (
+                                    (r.width * r.height) as f64 / 1e6,
+                                    r.cpu_plain_march_ms.median,
+                                )
+                            })
+                            .collect(),
+                    ),
+                    series(
                         "GPU SSRO",
                         1,
                         by_size
@@ -640,6 +653,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         by_step
                             .iter()
                             .map(|r| (r.step_px as f64, r.cpu_ssro_ms.median))
+                            .collect(),
+                    ),
+                    series(
+                        "CPU plain march",
+                        4,
+                        by_step
+                            .iter()
+                            .map(|r| (r.step_px as f64, r.cpu_plain_march_ms.median))
                             .collect(),
                     ),
                     series(
