@@ -56,7 +56,7 @@ fn lanes_of(v: [f32; LANES]) -> f32x8 {
 /// The coarsest pyramid level the skip reads (tiles of 32 px: chunks of eight samples at
 /// steps up to about 4 px). With coarser tiles (longer steps) a box of 2 x 2 tiles rarely
 /// lies behind the plane and the tests cost more than they save: measured here on the
-/// dragon at step 12, 15% slower with the skip than without.
+/// dragon at step 12, 8-15% slower with the skip than without.
 pub const MAX_SKIP_LEVEL: i32 = 5;
 
 /// The tile width of [`MAX_SKIP_LEVEL`] in pixels.
