@@ -577,6 +577,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         points: pts,
     };
     let ms = |s: &Option<Stat>| s.map_or(f64::NAN, |s| s.median);
+    // (triangles, ms) of one measurement of the scene-size sweep.
+    let tris = |ms: fn(&serde_json::Value) -> Option<f64>| -> Vec<(f64, f64)> {
+        by_tris
+            .iter()
+            .map(|r| {
+                let t = r["triangles"].as_f64().unwrap_or(0.0);
+                (t, ms(r).unwrap_or(f64::NAN))
+            })
+            .collect()
+    };
     let charts = [
         (
             "scaling_resolution.png",
@@ -685,44 +695,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 series_right: vec![],
                 y_right_label: String::new(),
                 series: vec![
-                    series(
-                        "CPU SSRO",
-                        0,
-                        by_tris
-                            .iter()
-                            .map(|r| {
-                                (
-                                    r["triangles"].as_f64().unwrap_or(0.0),
-                                    r["cpu_ssro_ms"]["median"].as_f64().unwrap_or(f64::NAN),
-                                )
-                            })
-                            .collect(),
-                    ),
-                    series(
-                        "GPU SSRO",
-                        1,
-                        by_tris
-                            .iter()
-                            .map(|r| {
-                                (
-                                    r["triangles"].as_f64().unwrap_or(0.0),
-                                    r["gpu_ssro_ms"].as_f64().unwrap_or(f64::NAN),
-                                )
-                            })
-                            .collect(),
-                    ),
+                    series("CPU SSRO", 0, tris(|r| r["cpu_ssro_ms"]["median"].as_f64())),
+                    series("GPU SSRO", 1, tris(|r| r["gpu_ssro_ms"].as_f64())),
                     series(
                         "reference",
                         2,
-                        by_tris
-                            .iter()
-                            .map(|r| {
-                                (
-                                    r["triangles"].as_f64().unwrap_or(0.0),
-                                    r["reference_ms"]["median"].as_f64().unwrap_or(f64::NAN),
-                                )
-                            })
-                            .collect(),
+                        tris(|r| r["reference_ms"]["median"].as_f64()),
                     ),
                 ],
             },

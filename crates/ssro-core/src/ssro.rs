@@ -647,6 +647,8 @@ pub fn march<R: PixelRays, O: MarchObserver>(
     Visibility::Visible
 }
 
+/// `SsroConstants::edge` of [`crate::EdgePolicy::Visible`].
+pub const EDGE_VISIBLE: u32 = 0;
 /// `SsroConstants::edge` of [`crate::EdgePolicy::Fade`].
 pub const EDGE_FADE: u32 = 1;
 /// `SsroConstants::edge` of [`crate::EdgePolicy::Clamp`].

@@ -96,14 +96,20 @@ impl MinDepthPyramid {
         self.levels.is_empty()
     }
 
-    /// The smallest depth over a set of tiles that covers the texels `x0..=x1`,
-    /// `y0..=y1` (`f32::MAX` where none has a surface): at the level whose tiles are at
-    /// least as large as the rectangle, so that at most 2 x 2 tiles are read. Not for an
-    /// empty pyramid.
+    /// The finest level (at least 1, at most [`MinDepthPyramid::levels`]) whose tiles are
+    /// at least `extent` texels wide, so that a box of up to `extent` x `extent` texels
+    /// lies in at most 2 x 2 of its tiles.
+    pub fn level_for(&self, extent: f32) -> usize {
+        (extent.log2().ceil().max(1.0) as usize).min(self.levels.len())
+    }
+
+    /// The smallest depth over the 2 x 2 tiles of `level` that hold the corners of the
+    /// texel box `x0..=x1`, `y0..=y1` (`f32::MAX` where none has a surface): a bound of
+    /// the box's own minimum when `level` is at least [`MinDepthPyramid::level_for`] of
+    /// its extent. The lane march reads the same four tiles with gathers
+    /// (`lanes::SkipWindow`). Not for an empty pyramid.
     #[inline]
-    pub fn min_over(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> f32 {
-        let extent = (x1 - x0).max(y1 - y0) + 1;
-        let level = ((32 - (extent - 1).leading_zeros()) as usize).clamp(1, self.levels.len());
+    pub fn min_over(&self, level: usize, x0: u32, y0: u32, x1: u32, y1: u32) -> f32 {
         let (off, w, _) = self.levels[level - 1];
         let (a, b) = ((x0 >> level) as usize, (x1 >> level) as usize);
         let (r0, r1) = (

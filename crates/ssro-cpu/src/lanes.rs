@@ -53,17 +53,18 @@ fn lanes_of(v: [f32; LANES]) -> f32x8 {
     }
 }
 
-/// The coarsest pyramid level the skip reads (tiles of 32 px: chunks of eight samples at
-/// steps up to about 4 px). With coarser tiles (longer steps) a box of 2 x 2 tiles rarely
-/// lies behind the plane and the tests cost more than they save: measured here on the
-/// dragon at step 12, 8-15% slower with the skip than without.
-pub const MAX_SKIP_LEVEL: i32 = 5;
+/// The widest pyramid tiles the skip reads, in pixels: chunks of eight samples at steps up
+/// to about 4.3 px (6 px along a diagonal). With coarser tiles a box of 2 x 2 tiles
+/// rarely lies behind the plane and the tests cost more than they save: measured here on
+/// the dragon at step 12, 8-15% slower with the skip than without.
+pub const MAX_SKIP_TILE_PX: f32 = 32.0;
 
-/// The tile width of [`MAX_SKIP_LEVEL`] in pixels.
-pub const MAX_SKIP_TILE_PX: f32 = (1 << MAX_SKIP_LEVEL) as f32;
-
-/// `SsroConstants::edge` of [`ssro_core::EdgePolicy::Visible`].
-const EDGE_VISIBLE: u32 = 0;
+/// How many texels a chunk's box spans at most along either axis, for a march at
+/// `step_px` whose unit direction has largest component `d_max`: eight samples span
+/// `7 step d_max` pixels, and their texels at most two more.
+pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
+    7.0 * step_px * d_max + 2.0
+}
 
 /// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
 /// [`ssro::visibility_with`] gives it. The per-pixel set-up runs on eight pixels at once
@@ -81,7 +82,7 @@ pub fn visibility_row(
     let row = (y * w) as usize..((y + 1) * w) as usize;
     let depth = &layers.first[row.clone()];
     let normals = &normals[row];
-    if c.edge != EDGE_VISIBLE {
+    if c.edge != ssro::EDGE_VISIBLE {
         // The other edge policies read beyond the image: the scalar march.
         for (x, o) in out.iter_mut().enumerate() {
             *o = ssro::visibility_with(x as u32, y, layers, normals[x], c, rays).code();
@@ -259,23 +260,21 @@ struct SkipWindow<'a> {
 }
 
 impl<'a> SkipWindow<'a> {
-    /// `None` where a chunk's box needs tiles coarser than [`MAX_SKIP_LEVEL`].
+    /// `None` where a chunk's box needs tiles wider than [`MAX_SKIP_TILE_PX`].
     fn new(
         m: &MarchStart,
         c: &SsroConstants,
         h: &'a MinDepthPyramid,
         plane: SkipPlane,
     ) -> Option<Self> {
-        // Eight samples span `7 step |d|` pixels along each axis, so at most that plus
-        // two texels; a level a little coarser only costs tightness.
-        let extent = 7.0 * c.step_px * m.d.x.abs().max(m.d.y.abs()) + 2.0;
-        let level = (extent.log2().ceil() as i32).clamp(1, h.levels() as i32);
-        if level > MAX_SKIP_LEVEL {
+        let extent = chunk_extent(c.step_px, m.d.x.abs().max(m.d.y.abs()));
+        if extent > MAX_SKIP_TILE_PX {
             return None;
         }
-        let (tiles, tiles_w) = h.level(level as usize);
+        let level = h.level_for(extent);
+        let (tiles, tiles_w) = h.level(level);
         Some(SkipWindow {
-            level,
+            level: level as i32,
             tiles,
             tiles_w: tiles_w as i32,
             plane,

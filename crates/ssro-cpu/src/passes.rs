@@ -1,5 +1,7 @@
 //! The CPU passes: G-buffer, SSRO, composite and the ray-traced reference.
 
+use std::f32::consts::FRAC_1_SQRT_2;
+
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -148,10 +150,10 @@ impl CpuSsro {
             self.rays = Some((proj, ssro::RayTable::new(&proj)));
         }
         let rays = &self.rays.as_ref().expect("just set").1;
-        // The skip reads pyramid tiles as wide as eight samples; with long steps no chunk
-        // fits the finest level it uses (`lanes::MAX_SKIP_LEVEL`), so none is built.
-        let chunk_px = 7.0 * constants.step_px * std::f32::consts::FRAC_1_SQRT_2 + 2.0;
-        let hiz = if self.skip_empty && chunk_px <= crate::lanes::MAX_SKIP_TILE_PX {
+        // The skip reads pyramid tiles as wide as eight samples; with steps so long that
+        // even a diagonal chunk needs wider tiles than it reads, none is built.
+        let diagonal = crate::lanes::chunk_extent(constants.step_px, FRAC_1_SQRT_2);
+        let hiz = if self.skip_empty && diagonal <= crate::lanes::MAX_SKIP_TILE_PX {
             self.hiz.build(&g.depth, g.width, g.height);
             Some(&self.hiz)
         } else {

@@ -241,7 +241,8 @@ fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
             .flat_map(|y| (x0..=x1).map(move |x| depth[(y * w + x) as usize]))
             .filter(|&z| z > ssro::NO_SURFACE)
             .fold(f32::MAX, f32::min);
-        let got = pyr.min_over(x0, y0, x1, y1);
+        let extent = (x1 - x0).max(y1 - y0) + 1;
+        let got = pyr.min_over(pyr.level_for(extent as f32), x0, y0, x1, y1);
         assert!(
             got <= truth,
             "rect {x0}..={x1} x {y0}..={y1}: {got} > {truth}"
@@ -260,7 +261,12 @@ fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
             .map(|(x, y)| depth[(y * w + x) as usize])
             .filter(|&z| z > ssro::NO_SURFACE)
             .fold(f32::MAX, f32::min);
-        assert_eq!(pyr.min_over(x0, y0, x1, y1), truth, "level {level}");
+        assert_eq!(pyr.level_for((x1 - x0 + 1) as f32), level as usize);
+        assert_eq!(
+            pyr.min_over(level as usize, x0, y0, x1, y1),
+            truth,
+            "level {level}"
+        );
     }
     // The same size again: the pass keeps its storage.
     let b = builtin::scene("boxes").unwrap();
