@@ -386,36 +386,47 @@ fn read_bandwidth_gbs() -> f64 {
 }
 
 /// Reads per second of 4-byte texels along march-like lines (64 reads, 4 texels apart,
-/// in a direction hashed per line) in a float image of 2048x1024 (the size class of a
-/// 1280x1024 depth image), on every core. Addresses come from integer adds and a mask,
-/// so the loop measures the memory system under the march's access pattern, not
-/// arithmetic.
-fn march_read_rate() -> f64 {
+/// in a direction hashed per line) in a float image 2048 texels wide and `rows` high, on
+/// every core. Sixteen lines are walked at once with their own sums, so that the loop is
+/// bound by the memory system, not by one chain of additions; addresses come from
+/// integer adds and a mask.
+///
+/// With 1024 rows (the size class of a 1280x1024 depth image) nearly every read goes to a
+/// line that is not in the nearest caches: the rate of scattered reads. With 16 rows
+/// (128 KiB) the image stays in the core's cache: the rate of reads that hit it, which
+/// is what reads shared with neighbouring pixels' marches come close to.
+fn march_read_rate(rows: usize) -> f64 {
     use rayon::prelude::*;
     const W: usize = 2048;
-    let img: Vec<f32> = (0..W * 1024).map(|i| (i % 97) as f32).collect();
+    const GROUP: usize = 16;
+    let img: Vec<f32> = (0..W * rows).map(|i| (i % 97) as f32).collect();
     let mask = img.len() - 1;
-    let lines = 1usize << 19;
+    let groups = 1usize << 15;
     let mut best = 0.0f64;
     for _ in 0..3 {
         let t = Instant::now();
-        let s: f32 = (0..lines)
+        let s: f32 = (0..groups)
             .into_par_iter()
             .map(|k| {
-                let h = ssro_core::ssro::pcg_hash(k as u32) as usize;
-                let (dx, dy) = ((h >> 4) % 9, (h >> 8) % 9); // -4..=4 each, as offsets below
-                let stride = (dy * W + dx).wrapping_sub(4 * W + 4);
-                let mut idx = h & mask;
-                let mut acc = 0.0;
-                for _ in 0..64 {
-                    idx = idx.wrapping_add(stride) & mask;
-                    acc += img[idx];
+                let (mut idx, mut stride) = ([0usize; GROUP], [0usize; GROUP]);
+                for g in 0..GROUP {
+                    let h = ssro_core::ssro::pcg_hash((k * GROUP + g) as u32) as usize;
+                    let (dx, dy) = ((h >> 4) % 9, (h >> 8) % 9); // -4..=4 each, as offsets below
+                    stride[g] = (dy * W + dx).wrapping_sub(4 * W + 4);
+                    idx[g] = h & mask;
                 }
-                acc
+                let mut acc = [0.0f32; GROUP];
+                for _ in 0..64 {
+                    for g in 0..GROUP {
+                        idx[g] = idx[g].wrapping_add(stride[g]) & mask;
+                        acc[g] += img[idx[g]];
+                    }
+                }
+                acc.iter().sum::<f32>()
             })
             .sum();
         std::hint::black_box(s);
-        best = best.max((lines * 64) as f64 / t.elapsed().as_secs_f64());
+        best = best.max((groups * GROUP * 64) as f64 / t.elapsed().as_secs_f64());
     }
     best
 }
@@ -522,18 +533,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // position 3, w and its length 9 with a square root, blocked test 5, loop 3), counting
     // the square root as 4. The compute bound spreads them over every core's SIMD lanes at
     // one FMA (2 operations) per lane per cycle. The memory side is measured twice: the
-    // rate of depth reads along march-like lines in an image of this size (cache-resident
-    // or not, as this machine has it), and streaming the frame's depth, normals and output
-    // once from memory. The bound is the largest: no implementation on these cores can be
-    // faster than that.
+    // rate of depth reads along march-like lines that hit the cache (every read must at
+    // least be made), and streaming the frame's depth, normals and output once from
+    // memory. The bound is the largest: no implementation on these cores can be faster.
+    // The rate of scattered reads (an image of this size) is shown beside it: a march
+    // that shared no cache line with its neighbours would pay that.
     const OPS: f64 = 35.0;
     let (model, ghz, lanes, cores) = cpu_info();
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
-    let read_rate = march_read_rate();
+    let read_rate = march_read_rate(16);
+    let scattered_rate = march_read_rate(1024);
+    let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     let bound_ms_of = |r: &Row| {
-        let samples = r.tested_per_pixel * (r.width * r.height) as f64;
+        let samples = samples_of(r);
         let stream = (4 + 12 + 1) as f64 * (r.width * r.height) as f64 / (bw * 1e9);
         (samples / compute_rate)
             .max(samples / read_rate)
@@ -546,27 +560,30 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method())
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     for r in &rows {
         let bound_ms = bound_ms_of(r);
+        let scattered_ms = samples_of(r) / scattered_rate * 1e3;
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), r.reference_ms.median, r.speedup_vs_reference,
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms
         );
         let mut j = serde_json::to_value(r)?;
         j["bound_ms"] = json!(bound_ms);
         j["ratio_to_bound"] = json!(r.cpu_ssro_ms.median / bound_ms);
+        j["scattered_reads_ms"] = json!(scattered_ms);
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a 2048x1024 float image, measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that a min-depth pyramid proves cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that a min-depth pyramid proves cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches eight neighbouring pixels in lockstep, whose reads share cache lines, and so can be faster than that. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
+        scattered_rate / 1e6,
         build_target(),
     );
     println!("{table}");
@@ -719,7 +736,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
-        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
+        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "scattered_reads_per_s": scattered_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
         "cases": rows_json,
         "scaling": {
             "resolution": by_size,

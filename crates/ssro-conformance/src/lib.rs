@@ -3,7 +3,7 @@
 //! Holds the backends to one answer, in the manner of vello's sparse-strips tests: one
 //! test definition ([`conformance_test!`]) expands into one test per backend.
 //!
-//! - [`cases`]: the scenes checked, built-in always, the shared test data when present.
+//! - [`cases`](mod@cases): the scenes checked, built-in always, the shared test data when present.
 //! - [`diff`]: the image differ (per-channel tolerance and a budget of differing pixels)
 //!   that writes expected | difference | actual PNGs and a JSON report on failure.
 //! - [`run`]: frames from either backend, the ray-traced reference, and the metrics.

@@ -1,39 +1,39 @@
-//! The CPU's SSRO pass: the set-up on eight pixels and the march on eight samples at once.
+//! The CPU's SSRO pass, eight pixels at once: their set-up on eight lanes, then their
+//! marches in lockstep, one pixel per lane.
 //!
 //! [`visibility_row`] computes exactly what [`ssro_core::ssro::visibility_with`] computes,
-//! bit for bit: per pixel the operations of [`march_start`] (in [`march_starts`], eight
-//! pixels to a vector), per sample the same float operations in the same order, only laid
-//! out as eight lanes (the `wide` crate's `f32x8`). What differs is the order of *work*,
-//! never of results:
-//! - a chunk of eight samples is read and tested at once, and the first blocking one in
-//!   sample order decides; the samples after it are thrown away. The sample positions of
-//!   one march are monotone along its direction (a product and a sum of monotone
-//!   roundings), so the samples inside the image are a prefix of the march and the first
-//!   one outside ends it, as in the scalar loop;
+//! bit for bit: per pixel the operations of [`march_start`] (in `march_starts`), per
+//! sample the same float operations in the same order, only laid out as eight lanes (the
+//! `wide` crate's `f32x8`). What differs is the order of *work*, never of results:
+//! - step `i` of `march_group` reads and tests sample `i` of each of eight neighbouring
+//!   pixels; a lane stops at its pixel's first blocking sample, at its first sample
+//!   outside the image and after its last, as the scalar loop does, and the group stops
+//!   when every lane has. Neighbours march along nearly the same line, so one step's
+//!   eight reads fall on few cache lines;
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
 //!   the scalar march calls;
-//! - runs of samples that provably cannot block are not read at all: the nearest depth
-//!   over their texels ([`MinDepthPyramid`]) lies behind the pixel's
-//!   [`ssro::SkipPlane`].
+//! - runs of steps in which no lane's sample can block are not taken: for every lane, the
+//!   nearest depth over the texels of its next eight samples ([`MinDepthPyramid`]) lies
+//!   behind its pixel's [`ssro::SkipPlane`].
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! The eight depth reads of a chunk are one AVX2 gather (`gather`, the workspace's one
+//! The eight depth reads of a step are one AVX2 gather (`gather`, the workspace's one
 //! `unsafe` block, after checking all eight indices against the slice); without AVX2
 //! they are eight indexed reads.
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
     self, cone_half_space, march_start, passes_behind, reconstruct_with, DepthLayers, MarchStart,
-    RayTable, SkipPlane,
+    RayTable,
 };
 use ssro_core::{SsroConstants, Visibility};
 use wide::{f32x8, i32x8};
 
 use crate::hiz::MinDepthPyramid;
 
-/// Samples per chunk: one AVX register of `f32`.
+/// Pixels marched together: one AVX register of `f32`.
 pub const LANES: usize = 8;
 
 /// Eight values read one by one, as one vector. With AVX they are inserted in registers:
@@ -53,22 +53,23 @@ fn lanes_of(v: [f32; LANES]) -> f32x8 {
     }
 }
 
-/// The widest pyramid tiles the skip reads, in pixels: chunks of eight samples at steps up
+/// The widest pyramid tiles the skip reads, in pixels: runs of eight samples at steps up
 /// to about 4.3 px (6 px along a diagonal). With coarser tiles a box of 2 x 2 tiles
-/// rarely lies behind the plane and the tests cost more than they save: measured here on
-/// the dragon at step 12, 8-15% slower with the skip than without.
+/// rarely lies behind the plane: on the dragon at step 12 (about 11 samples a pixel, so
+/// that few marches reach a skip test) the skip gained nothing measurable, and without
+/// it no pyramid is built.
 pub const MAX_SKIP_TILE_PX: f32 = 32.0;
 
-/// How many texels a chunk's box spans at most along either axis, for a march at
-/// `step_px` whose unit direction has largest component `d_max`: eight samples span
-/// `7 step d_max` pixels, and their texels at most two more.
+/// How many texels the box of eight consecutive samples' texels spans at most along
+/// either axis, for a march at `step_px` whose unit direction has largest component
+/// `d_max`: eight samples span `7 step d_max` pixels, and their texels at most two more.
 pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
     7.0 * step_px * d_max + 2.0
 }
 
 /// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
-/// [`ssro::visibility_with`] gives it. The per-pixel set-up runs on eight pixels at once
-/// ([`march_starts`]), the march on eight samples at once ([`march_samples`]).
+/// [`ssro::visibility_with`] gives it. Eight pixels at a time: their set-up on eight
+/// lanes (`march_starts`), then their marches in lockstep (`march_group`).
 pub fn visibility_row(
     y: u32,
     layers: DepthLayers,
@@ -93,113 +94,214 @@ pub fn visibility_row(
     let mut x0 = 0usize;
     while x0 < w as usize {
         let n = (w as usize - x0).min(LANES);
-        let starts: [Start; LANES] = if n == LANES {
+        let px = x0..x0 + n;
+        let starts = if n == LANES {
             march_starts(
                 x0 as u32,
                 y,
-                &depth[x0..x0 + LANES],
-                &normals[x0..x0 + LANES],
+                &depth[px.clone()],
+                &normals[px.clone()],
                 c,
                 rays,
             )
         } else {
-            std::array::from_fn(|l| {
-                let x = (x0 + l.min(n - 1)) as u32;
-                let m = march_start(
-                    x,
-                    y,
-                    depth[x as usize],
-                    normals[x as usize],
-                    c,
-                    rays,
-                    &mut (),
-                );
-                m.map(|m| {
-                    let skip = cone_half_space(m.p, m.n, m.cos_t);
-                    (m, skip)
-                })
-            })
+            Starts::one_by_one(
+                x0 as u32,
+                y,
+                &depth[px.clone()],
+                &normals[px.clone()],
+                c,
+                rays,
+            )
         };
-        for (l, start) in starts.iter().take(n).enumerate() {
-            let x = (x0 + l) as u32;
-            out[x as usize] = match start {
-                Err(v) => *v,
-                Ok((m, skip)) => march_samples(x, y, m, hiz.zip(*skip), layers, c, rays),
-            }
-            .code();
+        let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays);
+        for (o, v) in out[px].iter_mut().zip(v) {
+            *o = v.code();
         }
         x0 += n;
     }
 }
 
-/// A pixel's [`MarchStart`] and [`ssro::SkipPlane`], or its verdict.
-type Start = Result<(MarchStart, Option<SkipPlane>), Visibility>;
+/// The set-up of the eight pixels `x0..x0 + 8` of a row, lane `l` for pixel `x0 + l`:
+/// the fields of their [`MarchStart`]s and [`SkipPlane`]s as vectors.
+struct Starts {
+    p: [f32x8; 3],
+    n: [f32x8; 3],
+    cos_t: f32x8,
+    d: [f32x8; 2],
+    j: f32x8,
+    count: [u32; LANES],
+    /// Bits of the lanes that march; the others' verdict is in `verdict`.
+    march: u32,
+    verdict: [Visibility; LANES],
+    /// The [`SkipPlane`] `m` and `limit`, for the lanes in the bits of `plane`.
+    m: [f32x8; 3],
+    limit: f32x8,
+    plane: u32,
+}
 
-/// The march of one pixel from its start, eight samples at a time, skipping runs of
-/// samples that the pyramid shows cannot block.
+impl Starts {
+    /// The set-up of the `depth.len() < 8` pixels from `x0` on, by the scalar
+    /// [`march_start`] and [`cone_half_space`]; the lanes past them do not march.
+    fn one_by_one(
+        x0: u32,
+        y: u32,
+        depth: &[f32],
+        normals: &[Vec3],
+        c: &SsroConstants,
+        rays: &RayTable,
+    ) -> Self {
+        let mut f = [[0.0f32; LANES]; 15];
+        let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
+        let mut verdict = [Visibility::NoSurface; LANES];
+        for l in 0..depth.len() {
+            match march_start(x0 + l as u32, y, depth[l], normals[l], c, rays, &mut ()) {
+                Err(v) => verdict[l] = v,
+                Ok(m) => {
+                    march |= 1 << l;
+                    count[l] = m.count;
+                    let v = [m.p.x, m.p.y, m.p.z, m.n.x, m.n.y, m.n.z, m.cos_t];
+                    let v2 = [m.d.x, m.d.y, m.j];
+                    for (k, v) in v.into_iter().chain(v2).enumerate() {
+                        f[k][l] = v;
+                    }
+                    if let Some(sp) = cone_half_space(m.p, m.n, m.cos_t) {
+                        plane |= 1 << l;
+                        for (k, v) in [sp.m.x, sp.m.y, sp.m.z, sp.limit].into_iter().enumerate() {
+                            f[10 + k][l] = v;
+                        }
+                    }
+                }
+            }
+        }
+        let v = f.map(f32x8::new);
+        Starts {
+            p: [v[0], v[1], v[2]],
+            n: [v[3], v[4], v[5]],
+            cos_t: v[6],
+            d: [v[7], v[8]],
+            j: v[9],
+            count,
+            march,
+            verdict,
+            m: [v[10], v[11], v[12]],
+            limit: v[13],
+            plane,
+        }
+    }
+
+    /// Lane `l`'s [`MarchStart`] (of a lane that marches).
+    fn lane(&self, l: usize, x0: u32, y: u32) -> MarchStart {
+        let at = |v: f32x8| v.to_array()[l];
+        MarchStart {
+            p: Vec3::new(at(self.p[0]), at(self.p[1]), at(self.p[2])),
+            n: Vec3::new(at(self.n[0]), at(self.n[1]), at(self.n[2])),
+            cos_t: at(self.cos_t),
+            d: Vec2::new(at(self.d[0]), at(self.d[1])),
+            s: Vec2::new((x0 + l as u32) as f32 + 0.5, y as f32 + 0.5),
+            j: at(self.j),
+            count: self.count[l],
+        }
+    }
+}
+
+/// The marches of the eight pixels of `st` (pixels `x0..x0 + 8` of row `y`) in lockstep:
+/// step `i` reads sample `i` of every pixel still marching, one pixel per lane. Each
+/// lane visits its own samples in order and stops at the first that blocks (unless the
+/// ray passes behind it, [`passes_behind`]), at the first outside the image and after
+/// its `count`, as the scalar loop does; the group stops when no lane marches.
+///
+/// Neighbouring pixels march along nearly the same line, so one step's eight reads fall
+/// on a few cache lines, and no lane waits for another pixel's set-up.
+///
+/// Every eighth step from the eighth on, if the pyramid is given, the next eight samples
+/// of every marching lane are tested at once ([`SkipWindow`]); when none of them can
+/// block, in any lane, the eight steps are not taken.
 #[inline]
-fn march_samples(
-    x: u32,
+fn march_group(
+    x0: u32,
     y: u32,
-    m: &MarchStart,
-    skip: Option<(&MinDepthPyramid, SkipPlane)>,
+    st: &Starts,
+    hiz: Option<&MinDepthPyramid>,
     layers: DepthLayers,
     c: &SsroConstants,
     rays: &RayTable,
-) -> Visibility {
+) -> [Visibility; LANES] {
+    let mut result = st.verdict;
+    if st.march == 0 {
+        return result;
+    }
+    for (l, r) in result.iter_mut().enumerate() {
+        if st.march >> l & 1 != 0 {
+            *r = Visibility::Visible;
+        }
+    }
     let w = c.width;
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
     let splat = f32x8::splat;
     let (wf, hf) = (splat(w as f32), splat(c.height as f32));
-    let (xf, yf) = (splat(x as f32), splat(y as f32));
-    let zero = splat(0.0);
-    let (sx, sy, dx, dy) = (splat(m.s.x), splat(m.s.y), splat(m.d.x), splat(m.d.y));
-    let (jv, step) = (splat(m.j), splat(c.step_px));
-    let (px, py, pz) = (splat(m.p.x), splat(m.p.y), splat(m.p.z));
-    let (nx, ny, nz) = (splat(m.n.x), splat(m.n.y), splat(m.n.z));
-    let (cos_t, radius) = (splat(m.cos_t), splat(c.radius));
-    let (one, two, half) = (splat(1.0), splat(2.0), splat(0.5));
-    let (ptx, pty) = (splat(c.tx), splat(c.ty));
+    let (zero, one, two, half) = (splat(0.0), splat(1.0), splat(2.0), splat(0.5));
     let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    // Pixel columns and row, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
+    let (xf, yf) = (splat(x0 as f32) + lane, splat(y as f32));
+    let (sx, sy) = (xf + half, yf + half);
+    // A texel every lane may read: its own pixel, or the row's last one past the row.
+    let home = xf.min(splat((w - 1) as f32));
+    let [dx, dy] = st.d;
+    let [px, py, pz] = st.p;
+    let [nx, ny, nz] = st.n;
+    let (jv, step, radius, cos_t) = (st.j, splat(c.step_px), splat(c.radius), st.cos_t);
+    let (ptx, pty) = (splat(c.tx), splat(c.ty));
     let wi = i32x8::splat(w as i32);
-    let window = skip.and_then(|(h, sp)| SkipWindow::new(m, c, h, sp));
-    let (mut pass_bits, mut leave_bits, mut win_end) = (0u32, 0u32, 0u32);
-    let mut i0 = 0u32;
-    while i0 < m.count {
-        // Empty space: the next eight chunks are tested at once (one chunk per lane), so
-        // that whether to read a chunk is a bit ready long before it is needed, not a
-        // branch on a long chain of arithmetic. The first chunk holds the pixel's own
-        // neighbourhood and rarely passes: it is read without a test.
+    let count = i32x8::new(st.count.map(|n| n as i32));
+    let ends = (0..LANES)
+        .filter(|l| st.march >> l & 1 != 0)
+        .map(|l| st.count[l])
+        .max()
+        .unwrap_or(0);
+    let window = hiz.and_then(|h| SkipWindow::new(st, c, h));
+    // Lanes still marching, as a mask.
+    let mut live: f32x8 = wide::bytemuck::cast(i32x8::new(std::array::from_fn(|l| {
+        -((st.march >> l & 1) as i32)
+    })));
+    let mut i = 0u32;
+    while i < ends {
+        // Lanes past their last sample are done.
+        live &= wide::bytemuck::cast::<i32x8, f32x8>(i32x8::splat(i as i32).simd_lt(count));
         if let Some(win) = &window {
-            if i0 >= LANES as u32 {
-                if i0 >= win_end {
-                    (pass_bits, leave_bits) = win.test(m, c, i0);
-                    win_end = i0 + (LANES * LANES) as u32;
-                }
-                let k = (i0 + (LANES * LANES) as u32 - win_end) / LANES as u32;
-                if pass_bits >> k & 1 != 0 {
-                    if leave_bits >> k & 1 != 0 {
+            if i >= LANES as u32 && i.is_multiple_of(LANES as u32) {
+                let (pass, leave) = win.test(st, &(sx, sy, count), c, i);
+                let bits = live.to_bitmask();
+                if bits & !pass == 0 {
+                    // No sample of any lane can block in steps i..i + 8; the lanes whose
+                    // march leaves the image there are done.
+                    live &= !leave;
+                    if live.to_bitmask() == 0 {
                         break;
                     }
-                    i0 += LANES as u32;
+                    i += LANES as u32;
                     continue;
                 }
             }
         }
-        // Sample positions `s + (i + j) step d` (`i` is exact in f32) and their texels.
-        let a = (splat(i0 as f32) + lane + jv) * step;
+        // Sample `i` of every lane, `s + (i + j) step d` (`i` is exact in f32), and its
+        // texel.
+        let a = (splat(i as f32) + jv) * step;
         let tx = (sx + a * dx).floor();
         let ty = (sy + a * dy).floor();
         let inside = tx.simd_ge(zero) & ty.simd_ge(zero) & tx.simd_lt(wf) & ty.simd_lt(hf);
+        live &= inside;
+        if live.to_bitmask() == 0 {
+            break;
+        }
         let own = tx.simd_eq(xf) & ty.simd_eq(yf);
-        let reads = inside & !own;
-        // The reads (lanes that read nothing read the own pixel, and are masked below).
-        let (fx, fy) = (reads.select(tx, xf), reads.select(ty, yf));
+        let reads = live & !own;
+        // Lanes that read nothing read `home`, and are masked below.
+        let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
         let (cx, cy) = (fx.fast_trunc_int(), fy.fast_trunc_int());
-        let texel = (cy * wi + cx).to_array();
-        let (cxa, cya) = (cx.to_array(), cy.to_array());
-        let z = gather::gather(depth, cy * wi + cx);
+        let texel = cy * wi + cx;
+        let z = gather::gather(depth, texel);
         // The texels' pixel rays, operation for operation as `pixel_center_ndc` and the
         // `RayTable` compute them (cheaper here than 16 more reads).
         let ux = ((two * (fx + half)) / wf - one) * ptx;
@@ -211,63 +313,50 @@ fn march_samples(
         let len = (wx * wx + wy * wy + wz * wz).sqrt();
         let dot = nx * wx + ny * wy + nz * wz;
         let hit = reads & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
-        // Only samples `i < count` exist.
-        let left = m.count - i0;
-        let exist = if left >= LANES as u32 {
-            0xff
-        } else {
-            (1u32 << left) - 1
-        };
-        let mut blocked = hit.to_bitmask() & exist;
-        // The first blocking sample decides, unless the ray passes behind it.
+        let mut blocked = hit.to_bitmask();
+        // A lane's blocking sample decides, unless the ray passes behind it.
         while blocked != 0 {
             let l = blocked.trailing_zeros() as usize;
             blocked &= blocked - 1;
-            let (bx, by) = (cxa[l] as u32, cya[l] as u32);
+            let (bx, by) = (cx.to_array()[l] as u32, cy.to_array()[l] as u32);
             let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
-            if !passes_behind(
-                m,
-                z.to_array()[l],
-                texel[l] as usize,
-                second,
-                c,
-                at,
-                &mut (),
-            ) {
-                return Visibility::Occluded;
+            let m = st.lane(l, x0, y);
+            let t = texel.to_array()[l] as usize;
+            if !passes_behind(&m, z.to_array()[l], t, second, c, at, &mut ()) {
+                result[l] = Visibility::Occluded;
+                live &= lane.simd_ne(splat(l as f32));
             }
         }
-        // Samples inside the image are a prefix of the march: past the border, done.
-        if inside.to_bitmask() != 0xff {
-            break;
-        }
-        i0 += LANES as u32;
+        i += 1;
     }
-    Visibility::Visible
+    result
 }
 
-/// The empty-space test of eight chunks of one pixel's march at once: for each, whether
-/// none of its samples can block ([`SkipPlane::region_cannot_block`] over the pyramid
-/// tiles that hold its texels, the same arithmetic on eight lanes), and whether its last
-/// sample is outside the image (the march ends there).
+/// The empty-space test of the eight lanes' next eight samples at once: for each lane,
+/// whether none of samples `i..i + 8` can block ([`SkipPlane::region_cannot_block`] over
+/// the pyramid tiles that hold their texels, the same arithmetic on eight lanes), and
+/// whether the last of them that exists is outside the image (the march ends there).
 struct SkipWindow<'a> {
-    /// The pyramid level whose tiles are at least as wide as any chunk's texel box, so
-    /// that a box spans at most 2 x 2 tiles, its storage and width in tiles.
+    /// The pyramid level whose tiles are at least as wide as any lane's box of eight
+    /// samples' texels, so that a box spans at most 2 x 2 tiles, its storage and width in
+    /// tiles.
     level: i32,
     tiles: &'a [f32],
     tiles_w: i32,
-    plane: SkipPlane,
 }
 
 impl<'a> SkipWindow<'a> {
-    /// `None` where a chunk's box needs tiles wider than [`MAX_SKIP_TILE_PX`].
-    fn new(
-        m: &MarchStart,
-        c: &SsroConstants,
-        h: &'a MinDepthPyramid,
-        plane: SkipPlane,
-    ) -> Option<Self> {
-        let extent = chunk_extent(c.step_px, m.d.x.abs().max(m.d.y.abs()));
+    /// `None` where a marching lane's box needs tiles wider than [`MAX_SKIP_TILE_PX`] or
+    /// has no [`SkipPlane`].
+    fn new(st: &Starts, c: &SsroConstants, h: &'a MinDepthPyramid) -> Option<Self> {
+        if st.march & !st.plane != 0 {
+            return None;
+        }
+        let (dx, dy) = (st.d[0].abs().to_array(), st.d[1].abs().to_array());
+        let extent = (0..LANES)
+            .filter(|l| st.march >> l & 1 != 0)
+            .map(|l| chunk_extent(c.step_px, dx[l].max(dy[l])))
+            .fold(0.0, f32::max);
         if extent > MAX_SKIP_TILE_PX {
             return None;
         }
@@ -277,23 +366,30 @@ impl<'a> SkipWindow<'a> {
             level: level as i32,
             tiles,
             tiles_w: tiles_w as i32,
-            plane,
         })
     }
 
-    /// Bits `k` of `(pass, leave)` for the chunk of samples `i0 + 8k ..= i0 + 8k + 7`.
+    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..=i + 7`; `s` holds the lanes'
+    /// march origins and sample counts.
     #[inline]
-    fn test(&self, m: &MarchStart, c: &SsroConstants, i0: u32) -> (u32, u32) {
+    fn test(
+        &self,
+        st: &Starts,
+        s: &(f32x8, f32x8, i32x8),
+        c: &SsroConstants,
+        i: u32,
+    ) -> (u32, f32x8) {
         let splat = f32x8::splat;
         let (zero, one, two, half) = (splat(0.0), splat(1.0), splat(2.0), splat(0.5));
-        let k = f32x8::new([0.0, 8.0, 16.0, 24.0, 32.0, 40.0, 48.0, 56.0]);
-        let first = splat(i0 as f32) + k;
-        let exist = first.simd_lt(splat(m.count as f32));
-        let last = (first + splat(7.0)).min(splat((m.count - 1) as f32));
-        // First and last positions, as the lanes compute them: the samples between lie
+        let (sx, sy, count) = *s;
+        let first = splat(i as f32);
+        let countf = count.round_float();
+        let exist = first.simd_lt(countf);
+        let last = (first + splat(7.0)).min(countf - one);
+        // First and last positions, as the march computes them: the samples between lie
         // in their bounding box (positions are monotone).
-        let (jv, step) = (splat(m.j), splat(c.step_px));
-        let (sx, sy, dx, dy) = (splat(m.s.x), splat(m.s.y), splat(m.d.x), splat(m.d.y));
+        let (jv, step) = (st.j, splat(c.step_px));
+        let [dx, dy] = st.d;
         let (a, b) = ((first + jv) * step, (last + jv) * step);
         let (ax, ay) = ((sx + a * dx).floor(), (sy + a * dy).floor());
         let (bx, by) = ((sx + b * dx).floor(), (sy + b * dy).floor());
@@ -302,7 +398,7 @@ impl<'a> SkipWindow<'a> {
         // The box clamped to the image: the texels in it that the samples read.
         let (lx, ly) = (ax.min(bx).max(zero), ay.min(by).max(zero));
         let (hx, hy) = (ax.max(bx).min(wm), ay.max(by).min(hm));
-        let nonempty = lx.simd_le(hx) & ly.simd_le(hy);
+        let nonempty = exist & lx.simd_le(hx) & ly.simd_le(hy);
         let (lxi, lyi) = (
             lx.fast_trunc_int() >> self.level,
             ly.fast_trunc_int() >> self.level,
@@ -320,15 +416,15 @@ impl<'a> SkipWindow<'a> {
             .min(at(r0, hxi))
             .min(at(r1, lxi).min(at(r1, hxi)));
         // The box corner of the largest m.q, its pixel ray computed as the `RayTable`'s.
-        let sp = &self.plane;
+        let [mx, my, mz] = st.m;
         let ux = |x: f32x8| ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx);
         let vy = |y: f32x8| (one - (two * (y + half)) / splat(c.height as f32)) * splat(c.ty);
-        let qx = ux(if sp.m.x > 0.0 { hx } else { lx });
-        let qy = vy(if sp.m.y > 0.0 { ly } else { hy });
-        let mq = splat(sp.m.x) * qx + splat(sp.m.y) * qy - splat(sp.m.z);
-        let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(splat(sp.limit));
-        let pass = exist & nonempty & (zmin.simd_eq(splat(f32::MAX)) | behind);
-        (pass.to_bitmask(), (!inside).to_bitmask())
+        let qx = ux(mx.simd_gt(zero).select(hx, lx));
+        let qy = vy(my.simd_gt(zero).select(ly, hy));
+        let mq = mx * qx + my * qy - mz;
+        let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
+        let pass = nonempty & (zmin.simd_eq(splat(f32::MAX)) | behind);
+        (pass.to_bitmask(), exist & !inside)
     }
 }
 
@@ -343,7 +439,7 @@ fn march_starts(
     normals: &[Vec3],
     c: &SsroConstants,
     rays: &RayTable,
-) -> [Start; LANES] {
+) -> Starts {
     let splat = f32x8::splat;
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
@@ -404,7 +500,6 @@ fn march_starts(
     let t_max = (-qb - max0(qb * qb - splat(4.0) * qa * qc).sqrt()) / (two * qa);
     let n = (t_max / splat(c.step_px) - j).floor() + two;
     unbounded |= !n.simd_lt(splat(c.max_samples as f32));
-    let count = max0(n).fast_trunc_int().to_array();
     // cone_half_space
     let tx = nx * cos_a - vx;
     let ty = ny * cos_a - vy;
@@ -424,50 +519,39 @@ fn march_starts(
     );
     let limit = (mx * px + my * py + mz * pz) - splat(1e-4) * len;
 
-    let arr = |v: f32x8| v.to_array();
-    let (px, py, pz, nx, ny, nz) = (arr(px), arr(py), arr(pz), arr(nx), arr(ny), arr(nz));
-    let (cos_t, dx, dy, j) = (arr(cos_t), arr(dx), arr(dy), arr(j));
-    let (mx, my, mz, limit) = (arr(mx), arr(my), arr(mz), arr(limit));
-    let (surface, occluded, within_bias, no_dir, unbounded, no_plane) = (
-        surface.to_bitmask(),
-        occluded.to_bitmask(),
-        within_bias.to_bitmask(),
-        no_dir.to_bitmask(),
-        unbounded.to_bitmask(),
-        no_plane.to_bitmask(),
-    );
-    std::array::from_fn(|l| {
-        let bit = |mask: u32| mask >> l & 1 != 0;
-        if !bit(surface) {
-            return Err(Visibility::NoSurface);
+    let count = max0(n).fast_trunc_int().to_array();
+    let count = std::array::from_fn(|l| {
+        if unbounded.to_bitmask() >> l & 1 != 0 {
+            c.max_samples
+        } else {
+            count[l] as u32
         }
-        if bit(occluded) {
-            return Err(Visibility::Occluded);
-        }
-        if bit(within_bias) || bit(no_dir) {
-            return Err(Visibility::Visible);
-        }
-        let x = x0 + l as u32;
-        let p = Vec3::new(px[l], py[l], pz[l]);
-        let m = MarchStart {
-            p,
-            n: Vec3::new(nx[l], ny[l], nz[l]),
-            cos_t: cos_t[l],
-            d: Vec2::new(dx[l], dy[l]),
-            s: Vec2::new(x as f32 + 0.5, y as f32 + 0.5),
-            j: j[l],
-            count: if bit(unbounded) {
-                c.max_samples
+    });
+    let surface = surface.to_bitmask();
+    let occluded = occluded.to_bitmask();
+    let settled = (within_bias | no_dir).to_bitmask();
+    Starts {
+        p: [px, py, pz],
+        n: [nx, ny, nz],
+        cos_t,
+        d: [dx, dy],
+        j,
+        count,
+        march: surface & !occluded & !settled,
+        verdict: std::array::from_fn(|l| {
+            let bit = |mask: u32| mask >> l & 1 != 0;
+            if !bit(surface) {
+                Visibility::NoSurface
+            } else if bit(occluded) {
+                Visibility::Occluded
             } else {
-                count[l] as u32
-            },
-        };
-        let skip = (!bit(no_plane)).then(|| SkipPlane {
-            m: Vec3::new(mx[l], my[l], mz[l]),
-            limit: limit[l],
-        });
-        Ok((m, skip))
-    })
+                Visibility::Visible
+            }
+        }),
+        m: [mx, my, mz],
+        limit,
+        plane: !no_plane.to_bitmask() & 0xff,
+    }
 }
 
 /// Eight reads from a slice at once.

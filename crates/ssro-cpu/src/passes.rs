@@ -151,7 +151,7 @@ impl CpuSsro {
         }
         let rays = &self.rays.as_ref().expect("just set").1;
         // The skip reads pyramid tiles as wide as eight samples; with steps so long that
-        // even a diagonal chunk needs wider tiles than it reads, none is built.
+        // even a diagonal run of eight samples needs wider tiles than it reads, none is built.
         let diagonal = crate::lanes::chunk_extent(constants.step_px, FRAC_1_SQRT_2);
         let hiz = if self.skip_empty && diagonal <= crate::lanes::MAX_SKIP_TILE_PX {
             self.hiz.build(&g.depth, g.width, g.height);
@@ -236,7 +236,7 @@ pub const REFERENCE_EPSILON: f32 = 1e-4;
 /// Ray-traced reflection occlusion, the ground truth SSRO approximates: for every
 /// surface pixel of `g` (which must be `camera`'s view of the scene in `bvh`), the true
 /// mirror reflection ray leaves the surface point, offset along the normal by
-/// [`REFERENCE_EPSILON`] times the depth, and is occluded iff it hits any triangle
+/// `REFERENCE_EPSILON` times the depth, and is occluded iff it hits any triangle
 /// within `radius` (infinity allowed).
 pub fn reference_visibility(
     bvh: &SceneBvh,
