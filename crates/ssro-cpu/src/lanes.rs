@@ -10,6 +10,8 @@
 //!   outside the image and after its last, as the scalar loop does, and the group stops
 //!   when every lane has. Neighbours march along nearly the same line, so one step's
 //!   eight reads fall on few cache lines;
+//! - a sample that falls on the pixel's own texel is tested where the scalar loop passes
+//!   over it: its `w` is exactly zero (the same operations give `P`), so it never blocks;
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
@@ -295,9 +297,10 @@ fn march_group(
         if live.to_bitmask() == 0 {
             break;
         }
-        let own = tx.simd_eq(xf) & ty.simd_eq(yf);
-        let reads = live & !own;
-        // Lanes that read nothing read `home`, and are masked below.
+        // A sample on the pixel's own texel is read and tested where the scalar loop
+        // passes over it: its `w` is exactly zero (the same operations give `P`), so it
+        // never blocks. Lanes that read nothing read `home`, and are masked below.
+        let reads = live;
         let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
         let (cx, cy) = (fx.fast_trunc_int(), fy.fast_trunc_int());
         let texel = cy * wi + cx;
@@ -369,8 +372,8 @@ impl<'a> SkipWindow<'a> {
         })
     }
 
-    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..=i + 7`; `s` holds the lanes'
-    /// march origins and sample counts.
+    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..=i + 7`;
+    /// `s` holds the lanes' march origins and sample counts.
     #[inline]
     fn test(
         &self,
