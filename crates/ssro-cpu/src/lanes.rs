@@ -214,7 +214,9 @@ impl Starts {
 /// its `count`, as the scalar loop does; the group stops when no lane marches.
 ///
 /// Neighbouring pixels march along nearly the same line, so one step's eight reads fall
-/// on a few cache lines, and no lane waits for another pixel's set-up.
+/// on a few cache lines, and no lane waits for another pixel's set-up. The reads of step
+/// `i + 1` are made before the arithmetic of step `i`, so that the gather's latency is
+/// hidden behind it (about 5% on the nave, measured as the best of 20 runs).
 ///
 /// Every eighth step from the eighth on, if the pyramid is given, the next eight samples
 /// of every marching lane are tested at once ([`SkipWindow`]); when none of them can
@@ -267,10 +269,37 @@ fn march_group(
     let mut live: f32x8 = wide::bytemuck::cast(i32x8::new(std::array::from_fn(|l| {
         -((st.march >> l & 1) as i32)
     })));
+    // The texels of step `i` for the lanes in `mask` (the others read `home`), and which
+    // lanes' samples are inside the image.
+    let fetch = |i: u32, mask: f32x8| {
+        // Sample `i` of every lane, `s + (i + j) step d` (`i` is exact in f32), and its
+        // texel.
+        let a = (splat(i as f32) + jv) * step;
+        let tx = (sx + a * dx).floor();
+        let ty = (sy + a * dy).floor();
+        let inside = tx.simd_ge(zero) & ty.simd_ge(zero) & tx.simd_lt(wf) & ty.simd_lt(hf);
+        let reads = mask & inside;
+        let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
+        let texel = fy.fast_trunc_int() * wi + fx.fast_trunc_int();
+        let z = gather::gather(depth, texel);
+        Fetched {
+            fx,
+            fy,
+            texel,
+            z,
+            inside,
+        }
+    };
+    let exists =
+        |i: u32| wide::bytemuck::cast::<i32x8, f32x8>(i32x8::splat(i as i32).simd_lt(count));
+    // Step `i`'s texels, read one step ahead so that the gather's latency overlaps the
+    // previous step's arithmetic. They were read for the lanes marching before that
+    // step's verdicts, a superset of those marching now.
+    let mut ahead: Option<Fetched> = None;
     let mut i = 0u32;
     while i < ends {
         // Lanes past their last sample are done.
-        live &= wide::bytemuck::cast::<i32x8, f32x8>(i32x8::splat(i as i32).simd_lt(count));
+        live &= exists(i);
         if let Some(win) = &window {
             if i >= LANES as u32 && i.is_multiple_of(LANES as u32) {
                 let (pass, leave) = win.test(st, &(sx, sy, count), c, i);
@@ -282,29 +311,30 @@ fn march_group(
                     if live.to_bitmask() == 0 {
                         break;
                     }
+                    ahead = None;
                     i += LANES as u32;
                     continue;
                 }
             }
         }
-        // Sample `i` of every lane, `s + (i + j) step d` (`i` is exact in f32), and its
-        // texel.
-        let a = (splat(i as f32) + jv) * step;
-        let tx = (sx + a * dx).floor();
-        let ty = (sy + a * dy).floor();
-        let inside = tx.simd_ge(zero) & ty.simd_ge(zero) & tx.simd_lt(wf) & ty.simd_lt(hf);
-        live &= inside;
+        let cur = match ahead.take() {
+            Some(f) => f,
+            None => fetch(i, live),
+        };
+        live &= cur.inside;
         if live.to_bitmask() == 0 {
             break;
         }
+        if i + 1 < ends {
+            ahead = Some(fetch(i + 1, live & exists(i + 1)));
+        }
         // A sample on the pixel's own texel is read and tested where the scalar loop
         // passes over it: its `w` is exactly zero (the same operations give `P`), so it
-        // never blocks. Lanes that read nothing read `home`, and are masked below.
+        // never blocks.
         let reads = live;
-        let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
-        let (cx, cy) = (fx.fast_trunc_int(), fy.fast_trunc_int());
-        let texel = cy * wi + cx;
-        let z = gather::gather(depth, texel);
+        let Fetched {
+            fx, fy, texel, z, ..
+        } = cur;
         // The texels' pixel rays, operation for operation as `pixel_center_ndc` and the
         // `RayTable` compute them (cheaper here than 16 more reads).
         let ux = ((two * (fx + half)) / wf - one) * ptx;
@@ -321,7 +351,7 @@ fn march_group(
         while blocked != 0 {
             let l = blocked.trailing_zeros() as usize;
             blocked &= blocked - 1;
-            let (bx, by) = (cx.to_array()[l] as u32, cy.to_array()[l] as u32);
+            let (bx, by) = (fx.to_array()[l] as u32, fy.to_array()[l] as u32);
             let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
             let m = st.lane(l, x0, y);
             let t = texel.to_array()[l] as usize;
@@ -333,6 +363,17 @@ fn march_group(
         i += 1;
     }
     result
+}
+
+/// One step's reads: texels, their index and depth, and which lanes' samples are inside
+/// the image.
+#[derive(Clone, Copy)]
+struct Fetched {
+    fx: f32x8,
+    fy: f32x8,
+    texel: i32x8,
+    z: f32x8,
+    inside: f32x8,
 }
 
 /// The empty-space test of the eight lanes' next eight samples at once: for each lane,
