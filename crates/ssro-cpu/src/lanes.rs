@@ -153,7 +153,7 @@ impl Starts {
         c: &SsroConstants,
         rays: &RayTable,
     ) -> Self {
-        let mut f = [[0.0f32; LANES]; 15];
+        let mut f = [[0.0f32; LANES]; 14];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface; LANES];
         for l in 0..depth.len() {
