@@ -71,6 +71,27 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
     Ok(stat(t))
 }
 
+/// Runs each of `fs` once to warm up, then `reps` rounds in which each runs once in
+/// turn, timing each with the wall clock: a burst of load on a shared machine then falls
+/// on all of them alike, and their ratios stay honest.
+fn measure_interleaved<const N: usize>(
+    reps: usize,
+    mut fs: [&mut dyn FnMut() -> Result<()>; N],
+) -> Result<[Stat; N]> {
+    for f in fs.iter_mut() {
+        f()?;
+    }
+    let mut t: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(reps));
+    for _ in 0..reps.max(1) {
+        for (f, t) in fs.iter_mut().zip(t.iter_mut()) {
+            let s = Instant::now();
+            f()?;
+            t.push(s.elapsed().as_secs_f64() * 1e3);
+        }
+    }
+    Ok(t.map(stat))
+}
+
 /// The GPU side of the benchmark: the SSRO pass on uploaded G-buffers, timed with
 /// timestamp queries where the adapter has them, else fenced wall time.
 struct Gpu {
@@ -267,24 +288,30 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
     let t = Instant::now();
     let _ = SceneBvh::build(&p.scene)?;
     let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
-    // The pass as a renderer runs it frame after frame: storage kept, nothing allocated.
+    // The pass as a renderer runs it frame after frame: storage kept, nothing allocated;
+    // beside it the same pass without the empty-space skip (every sample of the plain
+    // march read) and the ray-traced reference, in turn.
+    let cam: &Camera = &p.camera;
     let mut pass = ssro_cpu::CpuSsro::new();
-    let mut vis = VisibilityMap {
+    let mut plain = ssro_cpu::CpuSsro::new();
+    plain.skip_empty = false;
+    let empty = || VisibilityMap {
         width: 0,
         height: 0,
         data: vec![],
     };
-    let cpu_ssro = measure(reps, || {
-        pass.run(&g, &k, &mut vis)?;
-        Ok(())
-    })?;
-    // The same pass without the empty-space skip: every sample of the plain march read.
-    pass.skip_empty = false;
-    let mut plain_vis = vis.clone();
-    let cpu_plain = measure(reps, || {
-        pass.run(&g, &k, &mut plain_vis)?;
-        Ok(())
-    })?;
+    let (mut vis, mut plain_vis) = (empty(), empty());
+    let [cpu_ssro, cpu_plain, reference_ms] = measure_interleaved(
+        reps,
+        [
+            &mut || Ok(pass.run(&g, &k, &mut vis)?),
+            &mut || Ok(plain.run(&g, &k, &mut plain_vis)?),
+            &mut || {
+                ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
+                Ok(())
+            },
+        ],
+    )?;
     // Nothing gets faster by changing results: the timed output is the specification's.
     let spec = ssro_conformance::run::spec(&g, &k);
     if vis != spec || plain_vis != spec {
@@ -293,11 +320,6 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
             c.name
         );
     }
-    let cam: &Camera = &p.camera;
-    let reference_ms = measure(reps.min(5), || {
-        ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
-        Ok(())
-    })?;
     let (stats, surface, occluded) = march_stats(&g, &k);
     let sh = p.env.irradiance_sh9();
     let cpu_frame = if frames {
@@ -526,14 +548,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("scaling: {} triangles", p.scene.triangle_count());
         let bvh = SceneBvh::build(&p.scene)?;
         let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
-        let ssro = measure(reps.min(5), || {
-            ssro_cpu::ssro_pass(&g, &k)?;
-            Ok(())
-        })?;
-        let reference = measure(reps.min(3), || {
-            ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
-            Ok(())
-        })?;
+        let mut pass = ssro_cpu::CpuSsro::new();
+        let mut vis = VisibilityMap {
+            width: 0,
+            height: 0,
+            data: vec![],
+        };
+        let [ssro, reference] = measure_interleaved(
+            reps.min(5),
+            [&mut || Ok(pass.run(&g, &k, &mut vis)?), &mut || {
+                ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
+                Ok(())
+            }],
+        )?;
         let gpu_ms = match &gpu {
             Some(gp) => Some(gp.ssro(&g, &k, reps.min(5))?.0.median),
             None => None,
