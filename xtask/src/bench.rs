@@ -295,12 +295,7 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
     let mut pass = ssro_cpu::CpuSsro::new();
     let mut plain = ssro_cpu::CpuSsro::new();
     plain.skip_empty = false;
-    let empty = || VisibilityMap {
-        width: 0,
-        height: 0,
-        data: vec![],
-    };
-    let (mut vis, mut plain_vis) = (empty(), empty());
+    let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
     let [cpu_ssro, cpu_plain, reference_ms] = measure_interleaved(
         reps,
         [
@@ -422,8 +417,8 @@ fn read_bandwidth_gbs() -> f64 {
 ///
 /// With 1024 rows (the size class of a 1280x1024 depth image) nearly every read goes to a
 /// line that is not in the nearest caches: the rate of scattered reads. With 16 rows
-/// (128 KiB) the image stays in the core's cache: the rate of reads that hit it, which
-/// is what reads shared with neighbouring pixels' marches come close to.
+/// (128 KiB) the image stays in the core's cache: the rate of reads that hit it, the
+/// fastest such reads can go, which is why the bound uses it.
 fn march_read_rate(rows: usize) -> f64 {
     use rayon::prelude::*;
     const W: usize = 2048;
@@ -549,11 +544,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let bvh = SceneBvh::build(&p.scene)?;
         let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
         let mut pass = ssro_cpu::CpuSsro::new();
-        let mut vis = VisibilityMap {
-            width: 0,
-            height: 0,
-            data: vec![],
-        };
+        let mut vis = VisibilityMap::default();
         let [ssro, reference] = measure_interleaved(
             reps.min(5),
             [&mut || Ok(pass.run(&g, &k, &mut vis)?), &mut || {
@@ -620,7 +611,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that a min-depth pyramid proves cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches eight neighbouring pixels in lockstep, whose reads share cache lines, and so can be faster than that. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that a min-depth pyramid proves cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches eight neighbouring pixels in lockstep, whose reads lie near each other. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,

@@ -318,9 +318,7 @@ impl RayTable {
             vy: (0..proj.height).map(|y| proj.ray(0, y).y).collect(),
         }
     }
-}
 
-impl RayTable {
     /// `u tx` of every column.
     pub fn columns(&self) -> &[f32] {
         &self.ux
@@ -460,7 +458,7 @@ pub fn march_start<R: PixelRays, O: MarchObserver>(
 }
 
 /// Whether the ray passes behind a sample that blocked it: the sample at `at(zi)` (depth
-/// `zi`, texel `(tx, ty)`) stands for a surface that ends at its slab's back or at the
+/// `zi`, at index `texel` of the depth layers) stands for a surface that ends at its slab's back or at the
 /// second layer, whichever is nearer, and a ray that is not blocked by that back point
 /// runs behind it, free. `false` when the sample has no known back (the plain method).
 #[inline(always)]
@@ -716,8 +714,9 @@ impl MarchObserver for MarchStats {
 }
 
 /// A whole image of [`Visibility`] codes, row-major, one byte per pixel: exactly the
-/// grey levels of `visibility.png`.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// grey levels of `visibility.png`. The default is an empty 0x0 map, for passes that
+/// size their output.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct VisibilityMap {
     /// Width in pixels.
     pub width: u32,

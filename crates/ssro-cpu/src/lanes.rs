@@ -9,7 +9,8 @@
 //!   pixels; a lane stops at its pixel's first blocking sample, at its first sample
 //!   outside the image and after its last, as the scalar loop does, and the group stops
 //!   when every lane has. Neighbours march along nearly the same line, so one step's
-//!   eight reads fall on few cache lines;
+//!   eight reads are near each other in the image (why this is faster than marching
+//!   eight samples of one pixel is my reading; only the times were measured);
 //! - a sample that falls on the pixel's own texel is tested where the scalar loop passes
 //!   over it: its `w` is exactly zero (the same operations give `P`), so it never blocks;
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
@@ -69,6 +70,44 @@ pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
     7.0 * step_px * d_max + 2.0
 }
 
+/// The texels of sample `i` (a vector of exact sample indices) of marches from `s` along
+/// `d` with start offsets `j`: `floor(s + (i + j) step d)`, as [`MarchStart::position`]
+/// computes it.
+#[inline(always)]
+fn sample_texels(
+    i: f32x8,
+    s: [f32x8; 2],
+    d: [f32x8; 2],
+    j: f32x8,
+    c: &SsroConstants,
+) -> [f32x8; 2] {
+    let a = (i + j) * f32x8::splat(c.step_px);
+    [(s[0] + a * d[0]).floor(), (s[1] + a * d[1]).floor()]
+}
+
+/// Lanes whose texel `(tx, ty)` (whole numbers) lies in the image.
+#[inline(always)]
+fn in_image(tx: f32x8, ty: f32x8, c: &SsroConstants) -> f32x8 {
+    let zero = f32x8::ZERO;
+    tx.simd_ge(zero)
+        & ty.simd_ge(zero)
+        & tx.simd_lt(f32x8::splat(c.width as f32))
+        & ty.simd_lt(f32x8::splat(c.height as f32))
+}
+
+/// The pixel rays `(u tx, v ty)` of texel columns `x` and rows `y`, operation for
+/// operation as `pixel_center_ndc` and the [`RayTable`] compute them (cheaper here than
+/// reading the tables with two more gathers).
+#[inline(always)]
+fn pixel_rays(x: f32x8, y: f32x8, c: &SsroConstants) -> (f32x8, f32x8) {
+    let splat = f32x8::splat;
+    let (one, two, half) = (splat(1.0), splat(2.0), splat(0.5));
+    (
+        ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx),
+        (one - (two * (y + half)) / splat(c.height as f32)) * splat(c.ty),
+    )
+}
+
 /// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
 /// [`ssro::visibility_with`] gives it. Eight pixels at a time: their set-up on eight
 /// lanes (`march_starts`), then their marches in lockstep (`march_group`).
@@ -97,25 +136,14 @@ pub fn visibility_row(
     while x0 < w as usize {
         let n = (w as usize - x0).min(LANES);
         let px = x0..x0 + n;
-        let starts = if n == LANES {
-            march_starts(
-                x0 as u32,
-                y,
-                &depth[px.clone()],
-                &normals[px.clone()],
-                c,
-                rays,
-            )
-        } else {
-            Starts::one_by_one(
-                x0 as u32,
-                y,
-                &depth[px.clone()],
-                &normals[px.clone()],
-                c,
-                rays,
-            )
-        };
+        let starts = Starts::of(
+            x0 as u32,
+            y,
+            &depth[px.clone()],
+            &normals[px.clone()],
+            c,
+            rays,
+        );
         let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays);
         for (o, v) in out[px].iter_mut().zip(v) {
             *o = v.code();
@@ -143,9 +171,12 @@ struct Starts {
 }
 
 impl Starts {
-    /// The set-up of the `depth.len() < 8` pixels from `x0` on, by the scalar
-    /// [`march_start`] and [`cone_half_space`]; the lanes past them do not march.
-    fn one_by_one(
+    /// The set-up of the `depth.len()` (at most eight) pixels from `x0` of row `y`, whose
+    /// depths and normals these are: on eight lanes ([`march_starts`]) for a whole group;
+    /// for the row's last few one by one, by the scalar [`march_start`] and
+    /// [`cone_half_space`], and the lanes past them do not march.
+    #[inline]
+    fn of(
         x0: u32,
         y: u32,
         depth: &[f32],
@@ -153,6 +184,9 @@ impl Starts {
         c: &SsroConstants,
         rays: &RayTable,
     ) -> Self {
+        if depth.len() == LANES {
+            return march_starts(x0, y, depth, normals, c, rays);
+        }
         let mut f = [[0.0f32; LANES]; 14];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface; LANES];
@@ -213,8 +247,8 @@ impl Starts {
 /// ray passes behind it, [`passes_behind`]), at the first outside the image and after
 /// its `count`, as the scalar loop does; the group stops when no lane marches.
 ///
-/// Neighbouring pixels march along nearly the same line, so one step's eight reads fall
-/// on a few cache lines, and no lane waits for another pixel's set-up. The reads of step
+/// Neighbouring pixels march along nearly the same line, so one step's eight reads lie
+/// near each other in the image, and no lane waits for another pixel's set-up. The reads of step
 /// `i + 1` are made before the arithmetic of step `i`, so that the gather's latency is
 /// hidden behind it (about 5% on the nave, measured as the best of 20 runs).
 ///
@@ -244,19 +278,16 @@ fn march_group(
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
     let splat = f32x8::splat;
-    let (wf, hf) = (splat(w as f32), splat(c.height as f32));
-    let (zero, one, two, half) = (splat(0.0), splat(1.0), splat(2.0), splat(0.5));
+    let (zero, half) = (splat(0.0), splat(0.5));
     let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
     // Pixel columns and row, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
     let (xf, yf) = (splat(x0 as f32) + lane, splat(y as f32));
-    let (sx, sy) = (xf + half, yf + half);
+    let s = [xf + half, yf + half];
     // A texel every lane may read: its own pixel, or the row's last one past the row.
     let home = xf.min(splat((w - 1) as f32));
-    let [dx, dy] = st.d;
     let [px, py, pz] = st.p;
     let [nx, ny, nz] = st.n;
-    let (jv, step, radius, cos_t) = (st.j, splat(c.step_px), splat(c.radius), st.cos_t);
-    let (ptx, pty) = (splat(c.tx), splat(c.ty));
+    let (radius, cos_t) = (splat(c.radius), st.cos_t);
     let wi = i32x8::splat(w as i32);
     let count = i32x8::new(st.count.map(|n| n as i32));
     let ends = (0..LANES)
@@ -272,12 +303,9 @@ fn march_group(
     // The texels of step `i` for the lanes in `mask` (the others read `home`), and which
     // lanes' samples are inside the image.
     let fetch = |i: u32, mask: f32x8| {
-        // Sample `i` of every lane, `s + (i + j) step d` (`i` is exact in f32), and its
-        // texel.
-        let a = (splat(i as f32) + jv) * step;
-        let tx = (sx + a * dx).floor();
-        let ty = (sy + a * dy).floor();
-        let inside = tx.simd_ge(zero) & ty.simd_ge(zero) & tx.simd_lt(wf) & ty.simd_lt(hf);
+        // Sample `i` of every lane (`i` is exact in f32) and its texel.
+        let [tx, ty] = sample_texels(splat(i as f32), s, st.d, st.j, c);
+        let inside = in_image(tx, ty, c);
         let reads = mask & inside;
         let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
         let texel = fy.fast_trunc_int() * wi + fx.fast_trunc_int();
@@ -302,7 +330,7 @@ fn march_group(
         live &= exists(i);
         if let Some(win) = &window {
             if i >= LANES as u32 && i.is_multiple_of(LANES as u32) {
-                let (pass, leave) = win.test(st, &(sx, sy, count), c, i);
+                let (pass, leave) = win.test(st, s, count, c, i);
                 let bits = live.to_bitmask();
                 if bits & !pass == 0 {
                     // No sample of any lane can block in steps i..i + 8; the lanes whose
@@ -335,10 +363,7 @@ fn march_group(
         let Fetched {
             fx, fy, texel, z, ..
         } = cur;
-        // The texels' pixel rays, operation for operation as `pixel_center_ndc` and the
-        // `RayTable` compute them (cheaper here than 16 more reads).
-        let ux = ((two * (fx + half)) / wf - one) * ptx;
-        let vy = (one - (two * (fy + half)) / hf) * pty;
+        let (ux, vy) = pixel_rays(fx, fy, c);
         // `reconstruct_with(..) - p` and `is_blocked`, operation for operation.
         let wx = ux * z - px;
         let wy = vy * z - py;
@@ -414,31 +439,28 @@ impl<'a> SkipWindow<'a> {
     }
 
     /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..=i + 7`;
-    /// `s` holds the lanes' march origins and sample counts.
+    /// `s` and `count` are the lanes' march origins and sample counts.
     #[inline]
     fn test(
         &self,
         st: &Starts,
-        s: &(f32x8, f32x8, i32x8),
+        s: [f32x8; 2],
+        count: i32x8,
         c: &SsroConstants,
         i: u32,
     ) -> (u32, f32x8) {
         let splat = f32x8::splat;
-        let (zero, one, two, half) = (splat(0.0), splat(1.0), splat(2.0), splat(0.5));
-        let (sx, sy, count) = *s;
+        let (zero, one) = (splat(0.0), splat(1.0));
         let first = splat(i as f32);
         let countf = count.round_float();
         let exist = first.simd_lt(countf);
         let last = (first + splat(7.0)).min(countf - one);
         // First and last positions, as the march computes them: the samples between lie
         // in their bounding box (positions are monotone).
-        let (jv, step) = (st.j, splat(c.step_px));
-        let [dx, dy] = st.d;
-        let (a, b) = ((first + jv) * step, (last + jv) * step);
-        let (ax, ay) = ((sx + a * dx).floor(), (sy + a * dy).floor());
-        let (bx, by) = ((sx + b * dx).floor(), (sy + b * dy).floor());
+        let [ax, ay] = sample_texels(first, s, st.d, st.j, c);
+        let [bx, by] = sample_texels(last, s, st.d, st.j, c);
         let (wm, hm) = (splat((c.width - 1) as f32), splat((c.height - 1) as f32));
-        let inside = bx.simd_ge(zero) & by.simd_ge(zero) & bx.simd_le(wm) & by.simd_le(hm);
+        let inside = in_image(bx, by, c);
         // The box clamped to the image: the texels in it that the samples read.
         let (lx, ly) = (ax.min(bx).max(zero), ay.min(by).max(zero));
         let (hx, hy) = (ax.max(bx).min(wm), ay.max(by).min(hm));
@@ -461,10 +483,11 @@ impl<'a> SkipWindow<'a> {
             .min(at(r1, lxi).min(at(r1, hxi)));
         // The box corner of the largest m.q, its pixel ray computed as the `RayTable`'s.
         let [mx, my, mz] = st.m;
-        let ux = |x: f32x8| ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx);
-        let vy = |y: f32x8| (one - (two * (y + half)) / splat(c.height as f32)) * splat(c.ty);
-        let qx = ux(mx.simd_gt(zero).select(hx, lx));
-        let qy = vy(my.simd_gt(zero).select(ly, hy));
+        let (qx, qy) = pixel_rays(
+            mx.simd_gt(zero).select(hx, lx),
+            my.simd_gt(zero).select(ly, hy),
+            c,
+        );
         let mq = mx * qx + my * qy - mz;
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
         let pass = nonempty & (zmin.simd_eq(splat(f32::MAX)) | behind);

@@ -90,11 +90,7 @@ pub fn render_gbuffer_layers(
 /// from [`render_gbuffer`]. `constants` must describe the same image size. Allocates
 /// its tables and output; for one frame after another use [`CpuSsro`], which does not.
 pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap> {
-    let mut out = VisibilityMap {
-        width: g.width,
-        height: g.height,
-        data: vec![],
-    };
+    let mut out = VisibilityMap::default();
     CpuSsro::new().run(g, constants, &mut out)?;
     Ok(out)
 }

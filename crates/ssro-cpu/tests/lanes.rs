@@ -118,11 +118,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
             for skip in [true, false] {
                 let mut pass = CpuSsro::new();
                 pass.skip_empty = skip;
-                let mut out = VisibilityMap {
-                    width: 0,
-                    height: 0,
-                    data: vec![],
-                };
+                let mut out = VisibilityMap::default();
                 pass.run(&g, &c, &mut out).unwrap();
                 let differ = out
                     .data
@@ -274,11 +270,7 @@ fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
     let c = SsroConstants::new(&SsroParams::default(), &cam.projection()).unwrap();
     let mut pass = CpuSsro::new();
-    let mut out = VisibilityMap {
-        width: 0,
-        height: 0,
-        data: vec![],
-    };
+    let mut out = VisibilityMap::default();
     pass.run(&g, &c, &mut out).unwrap();
     let (ptr, first) = (out.data.as_ptr(), out.clone());
     pass.run(&g, &c, &mut out).unwrap();
