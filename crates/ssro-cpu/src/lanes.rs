@@ -1,30 +1,33 @@
-//! The CPU's SSRO pass, eight pixels at once: their set-up on eight lanes, then their
-//! marches in lockstep, one pixel per lane.
+//! The CPU's SSRO pass, [`LANES`] pixels at once (16 with AVX-512, else 8): their set-up
+//! on the lanes, then their marches in lockstep, one pixel per lane.
 //!
 //! [`visibility_row`] computes exactly what [`ssro_core::ssro::visibility_with`] computes,
 //! bit for bit: per pixel the operations of [`march_start`] (in `march_starts`), per
-//! sample the same float operations in the same order, only laid out as eight lanes (the
-//! `wide` crate's `f32x8`). What differs is the order of *work*, never of results:
-//! - step `i` of `march_group` reads and tests sample `i` of each of eight neighbouring
-//!   pixels; a lane stops at its pixel's first blocking sample, at its first sample
-//!   outside the image and after its last, as the scalar loop does, and the group stops
-//!   when every lane has. Neighbours march along nearly the same line, so one step's
-//!   eight reads are near each other in the image (why this is faster than marching
+//! sample the same float operations in the same order, only laid out as lanes ([`F32s`],
+//! the `wide` crate's `f32x16` or `f32x8`). What differs is the order of *work*, never of
+//! results:
+//! - step `i` of `march_group` reads and tests sample `i` of each of the group's
+//!   neighbouring pixels; a lane stops at its pixel's first blocking sample, at its first
+//!   sample outside the image and after its last, as the scalar loop does, and the group
+//!   stops when every lane has. Neighbours march along nearly the same line, so one
+//!   step's reads are near each other in the image (why this is faster than marching
 //!   eight samples of one pixel is my reading; only the times were measured);
 //! - a sample that falls on the pixel's own texel is tested where the scalar loop passes
 //!   over it: its `w` is exactly zero (the same operations give `P`), so it never blocks;
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
-//!   nearest depth over the texels of its next eight samples ([`MinDepthPyramid`]) lies
-//!   behind its pixel's [`ssro::SkipPlane`].
+//!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthPyramid`])
+//!   lies behind its pixel's [`ssro::SkipPlane`].
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! The eight depth reads of a step are one AVX2 gather (`gather`, the workspace's one
-//! `unsafe` block, after checking all eight indices against the slice); without AVX2
-//! they are eight indexed reads.
+//! The depth reads of a step are one gather, AVX-512 or AVX2 (`gather`, the workspace's
+//! one `unsafe` function, after checking all indices against the slice); without AVX2
+//! they are indexed reads. The lane count is fixed when the crate is compiled, by
+//! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
+//! (`.cargo/config.toml`).
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -32,75 +35,100 @@ use ssro_core::ssro::{
     RayTable,
 };
 use ssro_core::{SsroConstants, Visibility};
-use wide::{f32x8, i32x8};
+
+/// [`LANES`] `f32`s: one AVX-512 register where the build has AVX-512, else the `wide`
+/// crate's eight lanes (one AVX register, or two SSE ones).
+#[cfg(target_feature = "avx512f")]
+pub type F32s = wide::f32x16;
+/// [`LANES`] `i32`s, as [`F32s`].
+#[cfg(target_feature = "avx512f")]
+pub type I32s = wide::i32x16;
+/// [`LANES`] `f32`s: one AVX-512 register where the build has AVX-512, else the `wide`
+/// crate's eight lanes (one AVX register, or two SSE ones).
+#[cfg(not(target_feature = "avx512f"))]
+pub type F32s = wide::f32x8;
+/// [`LANES`] `i32`s, as [`F32s`].
+#[cfg(not(target_feature = "avx512f"))]
+pub type I32s = wide::i32x8;
 
 use crate::hiz::MinDepthPyramid;
 
-/// Pixels marched together: one AVX register of `f32`.
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (measured
+/// 20-27% faster than 8 on this project's AVX-512 machine, as the best of 20 runs), else 8.
+#[cfg(target_feature = "avx512f")]
+pub const LANES: usize = 16;
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
+#[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
-/// Eight values read one by one, as one vector. With AVX they are inserted in registers:
-/// going through memory (`f32x8::new` of an array) stalls on store forwarding, the
-/// hottest instruction of the pass in a profile.
+/// Consecutive samples of each lane that one empty-space test covers ([`SkipWindow`]).
+pub const WINDOW: u32 = 8;
+
+/// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
+/// inserted in registers: going through memory (`F32s::new` of an array) stalled on store
+/// forwarding, the hottest instruction of the pass in a profile.
 #[inline(always)]
-fn lanes_of(v: [f32; LANES]) -> f32x8 {
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+fn lanes_of(v: [f32; LANES]) -> F32s {
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx",
+        not(target_feature = "avx512f")
+    ))]
     {
         wide::bytemuck::cast(safe_arch::set_m256(
             v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0],
         ))
     }
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    #[cfg(not(all(
+        target_arch = "x86_64",
+        target_feature = "avx",
+        not(target_feature = "avx512f")
+    )))]
     {
-        f32x8::new(v)
+        F32s::new(v)
     }
 }
 
-/// The widest pyramid tiles the skip reads, in pixels: runs of eight samples at steps up
+/// The widest pyramid tiles the skip reads, in pixels: runs of [`WINDOW`] samples at steps up
 /// to about 4.3 px (6 px along a diagonal). With coarser tiles a box of 2 x 2 tiles
 /// rarely lies behind the plane: on the dragon at step 12 (about 11 samples a pixel, so
 /// that few marches reach a skip test) the skip gained nothing measurable, and without
 /// it no pyramid is built.
 pub const MAX_SKIP_TILE_PX: f32 = 32.0;
 
-/// How many texels the box of eight consecutive samples' texels spans at most along
+/// How many texels the box of [`WINDOW`] consecutive samples' texels spans at most along
 /// either axis, for a march at `step_px` whose unit direction has largest component
-/// `d_max`: eight samples span `7 step d_max` pixels, and their texels at most two more.
+/// `d_max`: the samples span `(WINDOW - 1) step d_max` pixels, and their texels at most
+/// two more.
 pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
-    7.0 * step_px * d_max + 2.0
+    (WINDOW - 1) as f32 * step_px * d_max + 2.0
 }
 
 /// The texels of sample `i` (a vector of exact sample indices) of marches from `s` along
 /// `d` with start offsets `j`: `floor(s + (i + j) step d)`, as [`MarchStart::position`]
 /// computes it.
 #[inline(always)]
-fn sample_texels(
-    i: f32x8,
-    s: [f32x8; 2],
-    d: [f32x8; 2],
-    j: f32x8,
-    c: &SsroConstants,
-) -> [f32x8; 2] {
-    let a = (i + j) * f32x8::splat(c.step_px);
+fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants) -> [F32s; 2] {
+    let a = (i + j) * F32s::splat(c.step_px);
     [(s[0] + a * d[0]).floor(), (s[1] + a * d[1]).floor()]
 }
 
 /// Lanes whose texel `(tx, ty)` (whole numbers) lies in the image.
 #[inline(always)]
-fn in_image(tx: f32x8, ty: f32x8, c: &SsroConstants) -> f32x8 {
-    let zero = f32x8::ZERO;
+fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
+    let zero = F32s::ZERO;
     tx.simd_ge(zero)
         & ty.simd_ge(zero)
-        & tx.simd_lt(f32x8::splat(c.width as f32))
-        & ty.simd_lt(f32x8::splat(c.height as f32))
+        & tx.simd_lt(F32s::splat(c.width as f32))
+        & ty.simd_lt(F32s::splat(c.height as f32))
 }
 
 /// The pixel rays `(u tx, v ty)` of texel columns `x` and rows `y`, operation for
 /// operation as `pixel_center_ndc` and the [`RayTable`] compute them (cheaper here than
 /// reading the tables with two more gathers).
 #[inline(always)]
-fn pixel_rays(x: f32x8, y: f32x8, c: &SsroConstants) -> (f32x8, f32x8) {
-    let splat = f32x8::splat;
+fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
+    let splat = F32s::splat;
     let (one, two, half) = (splat(1.0), splat(2.0), splat(0.5));
     (
         ((two * (x + half)) / splat(c.width as f32) - one) * splat(c.tx),
@@ -109,7 +137,7 @@ fn pixel_rays(x: f32x8, y: f32x8, c: &SsroConstants) -> (f32x8, f32x8) {
 }
 
 /// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
-/// [`ssro::visibility_with`] gives it. Eight pixels at a time: their set-up on eight
+/// [`ssro::visibility_with`] gives it. [`LANES`] pixels at a time: their set-up on the
 /// lanes (`march_starts`), then their marches in lockstep (`march_group`).
 pub fn visibility_row(
     y: u32,
@@ -152,27 +180,27 @@ pub fn visibility_row(
     }
 }
 
-/// The set-up of the eight pixels `x0..x0 + 8` of a row, lane `l` for pixel `x0 + l`:
+/// The set-up of the pixels `x0..x0 + LANES` of a row, lane `l` for pixel `x0 + l`:
 /// the fields of their [`MarchStart`]s and [`SkipPlane`]s as vectors.
 struct Starts {
-    p: [f32x8; 3],
-    n: [f32x8; 3],
-    cos_t: f32x8,
-    d: [f32x8; 2],
-    j: f32x8,
+    p: [F32s; 3],
+    n: [F32s; 3],
+    cos_t: F32s,
+    d: [F32s; 2],
+    j: F32s,
     count: [u32; LANES],
     /// Bits of the lanes that march; the others' verdict is in `verdict`.
     march: u32,
     verdict: [Visibility; LANES],
     /// The [`SkipPlane`] `m` and `limit`, for the lanes in the bits of `plane`.
-    m: [f32x8; 3],
-    limit: f32x8,
+    m: [F32s; 3],
+    limit: F32s,
     plane: u32,
 }
 
 impl Starts {
-    /// The set-up of the `depth.len()` (at most eight) pixels from `x0` of row `y`, whose
-    /// depths and normals these are: on eight lanes ([`march_starts`]) for a whole group;
+    /// The set-up of the `depth.len()` (at most [`LANES`]) pixels from `x0` of row `y`, whose
+    /// depths and normals these are: on the lanes ([`march_starts`]) for a whole group;
     /// for the row's last few one by one, by the scalar [`march_start`] and
     /// [`cone_half_space`], and the lanes past them do not march.
     #[inline]
@@ -210,7 +238,7 @@ impl Starts {
                 }
             }
         }
-        let v = f.map(f32x8::new);
+        let v = f.map(F32s::new);
         Starts {
             p: [v[0], v[1], v[2]],
             n: [v[3], v[4], v[5]],
@@ -228,7 +256,7 @@ impl Starts {
 
     /// Lane `l`'s [`MarchStart`] (of a lane that marches).
     fn lane(&self, l: usize, x0: u32, y: u32) -> MarchStart {
-        let at = |v: f32x8| v.to_array()[l];
+        let at = |v: F32s| v.to_array()[l];
         MarchStart {
             p: Vec3::new(at(self.p[0]), at(self.p[1]), at(self.p[2])),
             n: Vec3::new(at(self.n[0]), at(self.n[1]), at(self.n[2])),
@@ -241,20 +269,21 @@ impl Starts {
     }
 }
 
-/// The marches of the eight pixels of `st` (pixels `x0..x0 + 8` of row `y`) in lockstep:
+/// The marches of the pixels of `st` (pixels `x0..x0 + LANES` of row `y`) in lockstep:
 /// step `i` reads sample `i` of every pixel still marching, one pixel per lane. Each
 /// lane visits its own samples in order and stops at the first that blocks (unless the
 /// ray passes behind it, [`passes_behind`]), at the first outside the image and after
 /// its `count`, as the scalar loop does; the group stops when no lane marches.
 ///
-/// Neighbouring pixels march along nearly the same line, so one step's eight reads lie
+/// Neighbouring pixels march along nearly the same line, so one step's reads lie
 /// near each other in the image, and no lane waits for another pixel's set-up. The reads of step
 /// `i + 1` are made before the arithmetic of step `i`, so that the gather's latency is
 /// hidden behind it (about 5% on the nave, measured as the best of 20 runs).
 ///
-/// Every eighth step from the eighth on, if the pyramid is given, the next eight samples
+/// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the pyramid is given, the next
+/// [`WINDOW`] samples
 /// of every marching lane are tested at once ([`SkipWindow`]); when none of them can
-/// block, in any lane, the eight steps are not taken.
+/// block, in any lane, those steps are not taken.
 #[inline]
 fn march_group(
     x0: u32,
@@ -277,9 +306,9 @@ fn march_group(
     let w = c.width;
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
-    let splat = f32x8::splat;
+    let splat = F32s::splat;
     let (zero, half) = (splat(0.0), splat(0.5));
-    let lane = f32x8::new([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+    let lane = F32s::new(std::array::from_fn(|l| l as f32));
     // Pixel columns and row, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
     let (xf, yf) = (splat(x0 as f32) + lane, splat(y as f32));
     let s = [xf + half, yf + half];
@@ -288,8 +317,8 @@ fn march_group(
     let [px, py, pz] = st.p;
     let [nx, ny, nz] = st.n;
     let (radius, cos_t) = (splat(c.radius), st.cos_t);
-    let wi = i32x8::splat(w as i32);
-    let count = i32x8::new(st.count.map(|n| n as i32));
+    let wi = I32s::splat(w as i32);
+    let count = I32s::new(st.count.map(|n| n as i32));
     let ends = (0..LANES)
         .filter(|l| st.march >> l & 1 != 0)
         .map(|l| st.count[l])
@@ -297,12 +326,12 @@ fn march_group(
         .unwrap_or(0);
     let window = hiz.and_then(|h| SkipWindow::new(st, c, h));
     // Lanes still marching, as a mask.
-    let mut live: f32x8 = wide::bytemuck::cast(i32x8::new(std::array::from_fn(|l| {
+    let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
         -((st.march >> l & 1) as i32)
     })));
     // The texels of step `i` for the lanes in `mask` (the others read `home`), and which
     // lanes' samples are inside the image.
-    let fetch = |i: u32, mask: f32x8| {
+    let fetch = |i: u32, mask: F32s| {
         // Sample `i` of every lane (`i` is exact in f32) and its texel.
         let [tx, ty] = sample_texels(splat(i as f32), s, st.d, st.j, c);
         let inside = in_image(tx, ty, c);
@@ -318,8 +347,7 @@ fn march_group(
             inside,
         }
     };
-    let exists =
-        |i: u32| wide::bytemuck::cast::<i32x8, f32x8>(i32x8::splat(i as i32).simd_lt(count));
+    let exists = |i: u32| wide::bytemuck::cast::<I32s, F32s>(I32s::splat(i as i32).simd_lt(count));
     // Step `i`'s texels, read one step ahead so that the gather's latency overlaps the
     // previous step's arithmetic. They were read for the lanes marching before that
     // step's verdicts, a superset of those marching now.
@@ -329,18 +357,18 @@ fn march_group(
         // Lanes past their last sample are done.
         live &= exists(i);
         if let Some(win) = &window {
-            if i >= LANES as u32 && i.is_multiple_of(LANES as u32) {
+            if i >= WINDOW && i.is_multiple_of(WINDOW) {
                 let (pass, leave) = win.test(st, s, count, c, i);
                 let bits = live.to_bitmask();
                 if bits & !pass == 0 {
-                    // No sample of any lane can block in steps i..i + 8; the lanes whose
+                    // No sample of any lane can block in steps i..i + WINDOW; the lanes whose
                     // march leaves the image there are done.
                     live &= !leave;
                     if live.to_bitmask() == 0 {
                         break;
                     }
                     ahead = None;
-                    i += LANES as u32;
+                    i += WINDOW;
                     continue;
                 }
             }
@@ -394,19 +422,19 @@ fn march_group(
 /// the image.
 #[derive(Clone, Copy)]
 struct Fetched {
-    fx: f32x8,
-    fy: f32x8,
-    texel: i32x8,
-    z: f32x8,
-    inside: f32x8,
+    fx: F32s,
+    fy: F32s,
+    texel: I32s,
+    z: F32s,
+    inside: F32s,
 }
 
-/// The empty-space test of the eight lanes' next eight samples at once: for each lane,
-/// whether none of samples `i..i + 8` can block ([`SkipPlane::region_cannot_block`] over
-/// the pyramid tiles that hold their texels, the same arithmetic on eight lanes), and
+/// The empty-space test of every lane's next [`WINDOW`] samples at once: for each lane,
+/// whether none of samples `i..i + WINDOW` can block ([`SkipPlane::region_cannot_block`] over
+/// the pyramid tiles that hold their texels, the same arithmetic on the lanes), and
 /// whether the last of them that exists is outside the image (the march ends there).
 struct SkipWindow<'a> {
-    /// The pyramid level whose tiles are at least as wide as any lane's box of eight
+    /// The pyramid level whose tiles are at least as wide as any lane's box of [`WINDOW`]
     /// samples' texels, so that a box spans at most 2 x 2 tiles, its storage and width in
     /// tiles.
     level: i32,
@@ -438,23 +466,23 @@ impl<'a> SkipWindow<'a> {
         })
     }
 
-    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..=i + 7`;
+    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..i + WINDOW`;
     /// `s` and `count` are the lanes' march origins and sample counts.
     #[inline]
     fn test(
         &self,
         st: &Starts,
-        s: [f32x8; 2],
-        count: i32x8,
+        s: [F32s; 2],
+        count: I32s,
         c: &SsroConstants,
         i: u32,
-    ) -> (u32, f32x8) {
-        let splat = f32x8::splat;
+    ) -> (u32, F32s) {
+        let splat = F32s::splat;
         let (zero, one) = (splat(0.0), splat(1.0));
         let first = splat(i as f32);
         let countf = count.round_float();
         let exist = first.simd_lt(countf);
-        let last = (first + splat(7.0)).min(countf - one);
+        let last = (first + splat((WINDOW - 1) as f32)).min(countf - one);
         // First and last positions, as the march computes them: the samples between lie
         // in their bounding box (positions are monotone).
         let [ax, ay] = sample_texels(first, s, st.d, st.j, c);
@@ -473,11 +501,11 @@ impl<'a> SkipWindow<'a> {
             hx.fast_trunc_int() >> self.level,
             hy.fast_trunc_int() >> self.level,
         );
-        let tw = i32x8::splat(self.tiles_w);
+        let tw = I32s::splat(self.tiles_w);
         let (r0, r1) = (lyi * tw, hyi * tw);
         // Empty boxes read tile 0 and are masked below.
-        let ok: i32x8 = wide::bytemuck::cast(nonempty);
-        let at = |r: i32x8, cc: i32x8| gather::gather(self.tiles, ok & (r + cc));
+        let ok: I32s = wide::bytemuck::cast(nonempty);
+        let at = |r: I32s, cc: I32s| gather::gather(self.tiles, ok & (r + cc));
         let zmin = at(r0, lxi)
             .min(at(r0, hxi))
             .min(at(r1, lxi).min(at(r1, hxi)));
@@ -495,9 +523,9 @@ impl<'a> SkipWindow<'a> {
     }
 }
 
-/// [`march_start`] and [`cone_half_space`] of the eight pixels `x0..x0 + 8` of row `y`
-/// at once: every operation of the scalar functions, in their order, on eight lanes
-/// (a test holds them equal bit for bit). `depth` and `normals` are those eight pixels'.
+/// [`march_start`] and [`cone_half_space`] of the pixels `x0..x0 + LANES` of row `y`
+/// at once: every operation of the scalar functions, in their order, on the lanes
+/// (a test holds them equal bit for bit). `depth` and `normals` are those pixels'.
 #[inline]
 fn march_starts(
     x0: u32,
@@ -507,22 +535,22 @@ fn march_starts(
     c: &SsroConstants,
     rays: &RayTable,
 ) -> Starts {
-    let splat = f32x8::splat;
+    let splat = F32s::splat;
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
-    let max0 = |v: f32x8| v.simd_gt(zero).select(v, zero);
-    let z = f32x8::new(depth[..LANES].try_into().expect("eight pixels"));
+    let max0 = |v: F32s| v.simd_gt(zero).select(v, zero);
+    let z = F32s::new(depth[..LANES].try_into().expect("LANES pixels"));
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with
     let cols = &rays.columns()[x0 as usize..x0 as usize + LANES];
-    let ux = f32x8::new(cols.try_into().expect("eight columns"));
+    let ux = F32s::new(cols.try_into().expect("LANES columns"));
     let (px, py, pz) = (ux * z, splat(rays.rows()[y as usize]) * z, -z);
     // n = normal.normalize()
     let flat: &[f32] = wide::bytemuck::cast_slice(&normals[..LANES]);
-    let xyz = i32x8::new([0, 3, 6, 9, 12, 15, 18, 21]);
+    let xyz = I32s::new(std::array::from_fn(|l| 3 * l as i32));
     let nx = gather::gather(flat, xyz);
-    let ny = gather::gather(flat, xyz + i32x8::splat(1));
-    let nz = gather::gather(flat, xyz + i32x8::splat(2));
+    let ny = gather::gather(flat, xyz + I32s::splat(1));
+    let nz = gather::gather(flat, xyz + I32s::splat(2));
     let r = one / (nx * nx + ny * ny + nz * nz).sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
     // v = (-p).normalize(), cos_a = n.v
@@ -617,23 +645,39 @@ fn march_starts(
         }),
         m: [mx, my, mz],
         limit,
-        plane: !no_plane.to_bitmask() & 0xff,
+        plane: !no_plane.to_bitmask() & ((1 << LANES) - 1),
     }
 }
 
-/// Eight reads from a slice at once.
+/// [`LANES`] reads from a slice at once.
 mod gather {
-    use wide::{f32x8, i32x8};
+    use super::{F32s, I32s};
 
     /// `[data[idx[0]], .., data[idx[7]]]`; panics if an index is out of bounds, as
-    /// indexing does. With AVX2 one `vgatherdps` after checking all eight indices at once.
+    /// indexing does. With AVX-512 or AVX2 one `vgatherdps` after checking all indices at once.
     #[inline(always)]
     #[allow(unsafe_code)]
-    pub fn gather(data: &[f32], idx: i32x8) -> f32x8 {
-        #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
+    pub fn gather(data: &[f32], idx: I32s) -> F32s {
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
         {
             let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
-            let ok = idx.simd_ge(i32x8::ZERO) & idx.simd_lt(i32x8::splat(len));
+            let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
+            assert!(ok.all(), "gather index out of bounds");
+            let v: safe_arch::m512i = wide::bytemuck::cast(idx);
+            // SAFETY: AVX-512F is enabled at compile time, and every one of the sixteen
+            // indices was just checked to lie in `0..data.len()`, so each 4-byte read is
+            // inside `data`.
+            let r = unsafe { std::arch::x86_64::_mm512_i32gather_ps::<4>(v.0, data.as_ptr()) };
+            wide::bytemuck::cast(safe_arch::m512(r))
+        }
+        #[cfg(all(
+            target_arch = "x86_64",
+            target_feature = "avx2",
+            not(target_feature = "avx512f")
+        ))]
+        {
+            let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
+            let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
             assert!(ok.all(), "gather index out of bounds");
             let v: safe_arch::m256i = wide::bytemuck::cast(idx);
             // SAFETY: AVX2 is enabled at compile time, and every one of the eight indices
@@ -645,7 +689,7 @@ mod gather {
         #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         {
             let i = idx.to_array();
-            f32x8::new(std::array::from_fn(|l| data[i[l] as usize]))
+            F32s::new(std::array::from_fn(|l| data[i[l] as usize]))
         }
     }
 }
@@ -653,27 +697,33 @@ mod gather {
 #[cfg(test)]
 mod tests {
     use super::gather::gather;
-    use wide::i32x8;
+    use super::{I32s, LANES};
+
+    /// Indices `0..LANES` with lane `k` set to `v`.
+    fn with(k: usize, v: i32) -> I32s {
+        I32s::new(std::array::from_fn(|l| if l == k { v } else { l as i32 }))
+    }
 
     #[test]
     fn gather_reads_what_indexing_reads() {
-        let data: Vec<f32> = (0..100).map(|i| i as f32 * 0.5).collect();
-        let idx = [0, 99, 3, 3, 50, 7, 98, 1];
-        let got = gather(&data, i32x8::new(idx)).to_array();
+        let data: Vec<f32> = (0..101).map(|i| i as f32 * 0.5).collect();
+        let idx: [i32; LANES] =
+            std::array::from_fn(|l| [0, 99, 3, 3, 50, 7, 98, 1][l % 8] + l as i32 / 8);
+        let got = gather(&data, I32s::new(idx)).to_array();
         assert_eq!(got, idx.map(|i| data[i as usize]));
     }
 
     #[test]
     #[should_panic(expected = "out of bounds")]
     fn gather_past_the_end_panics() {
-        let data = [1.0f32; 8];
-        gather(&data, i32x8::new([0, 1, 2, 3, 4, 5, 6, 8]));
+        let data = [1.0f32; LANES];
+        gather(&data, with(LANES - 1, LANES as i32));
     }
 
     #[test]
     #[should_panic(expected = "out of bounds")]
     fn gather_below_zero_panics() {
-        let data = [1.0f32; 8];
-        gather(&data, i32x8::new([0, 1, 2, -1, 4, 5, 6, 7]));
+        let data = [1.0f32; LANES];
+        gather(&data, with(3, -1));
     }
 }

@@ -1,4 +1,4 @@
-//! The CPU pass's fast march (eight lanes, batched set-up, empty-space skipping) against
+//! The CPU pass's fast march (8 or 16 lanes, batched set-up, empty-space skipping) against
 //! the core's scalar march: the same verdict at every pixel, bit for bit, whatever the
 //! parameters; and the pieces it rests on: the skip plane holds every blocking sample,
 //! the pyramid's minimum is never above the true one, storage is reused.
@@ -104,7 +104,7 @@ fn variants(radius: f32) -> Vec<(&'static str, SsroParams)> {
 
 #[test]
 fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
-    // A width that is not a multiple of the eight lanes, so the row tails run too.
+    // A width that is not a multiple of 8 or 16 lanes, so the row tails run too.
     let (w, h) = (203, 157);
     let mut checked = 0;
     for name in builtin::SCENES {
