@@ -5,8 +5,12 @@
 #
 # Prepare, in the repository root (the folders are ignored through .git/info/exclude,
 # copied only for the run and never committed):
-#   cargo build --release -p xtask
-#   mkdir -p target/device && strip -o target/device/xtask target/release/xtask
+#   (the workspace builds for this CPU, target-cpu=native, which that machine's CPU may
+#   lack: build for named levels instead, one with AVX-512 and one without)
+#   for v in v3 v4; do RUSTFLAGS="-C target-cpu=x86-64-$v" CARGO_TARGET_DIR=target/x86-64-$v \
+#     cargo build --release -p xtask; done
+#   mkdir -p target/device
+#   for v in v3 v4; do strip -o target/device/xtask-$v target/x86-64-$v/release/xtask; done
 #   echo /.gl/ >> .git/info/exclude; echo /.devdata/ >> .git/info/exclude
 #   (Vulkan loader packages into .gl, as the device tool's README says)
 #   mkdir -p .devdata && cp ../shared/testdata/{dragon,cathedral}.glb ../shared/testdata/*.hdr .devdata/
@@ -31,4 +35,12 @@ if [ -d .devdata ]; then
     export SSRO_TESTDATA="$PWD/.devdata"
 fi
 set -o pipefail
-timeout 270 target/device/xtask bench --cases-only --reps "${REPS:-21}" --out "$out/bench" 2>&1 | tee "$out/log.txt"
+# The CPU pass marches 16 lanes where the CPU has AVX-512 (x86-64-v4), else 8.
+xtask=target/device/xtask-v3
+if grep -qw avx512f /proc/cpuinfo && grep -qw avx512bw /proc/cpuinfo \
+    && grep -qw avx512dq /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo; then
+    xtask=target/device/xtask-v4
+fi
+echo "using $xtask" | tee "$out/cpu.txt"
+grep -m1 "model name" /proc/cpuinfo | tee -a "$out/cpu.txt" || true
+timeout 270 "$xtask" bench --cases-only --reps "${REPS:-21}" --out "$out/bench" 2>&1 | tee "$out/log.txt"
