@@ -270,11 +270,13 @@ impl Chart {
                 );
                 text(&mut img, (W - R + 64) as i64, ly, &s.name, black, 1);
             }
+            // Right-aligned to the image edge, so that a long label is not cut off.
+            let rl = format!("{} (dashed, right)", self.y_right_label);
             text(
                 &mut img,
-                (W - R) as i64 - 20,
+                W as i64 - 8 - rl.len() as i64 * 8,
                 (T - 18) as i64,
-                &format!("{} (dashed, right)", self.y_right_label),
+                &rl,
                 black,
                 1,
             );
