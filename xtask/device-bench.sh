@@ -34,7 +34,6 @@ export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}" SSRO_REQUIRE_GPU=1
 if [ -d .devdata ]; then
     export SSRO_TESTDATA="$PWD/.devdata"
 fi
-set -o pipefail
 # The CPU pass marches 16 lanes where the CPU has AVX-512 (x86-64-v4), else 8.
 xtask=target/device/xtask-v3
 if grep -qw avx512f /proc/cpuinfo && grep -qw avx512bw /proc/cpuinfo \

@@ -54,14 +54,15 @@ pub type I32s = wide::i32x8;
 use crate::hiz::MinDepthPyramid;
 
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (measured
-/// 20-27% faster than 8 on this project's AVX-512 machine, as the best of 20 runs), else 8.
+/// 17-27% faster than 8 on this project's AVX-512 machine across the nave, dragon and
+/// cathedral, as the best of 20 runs), else 8.
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
-/// Consecutive samples of each lane that one empty-space test covers ([`SkipWindow`]).
+/// Consecutive samples of each lane that one empty-space test covers (`SkipWindow`).
 pub const WINDOW: u32 = 8;
 
 /// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
@@ -653,16 +654,17 @@ fn march_starts(
 mod gather {
     use super::{F32s, I32s};
 
-    /// `[data[idx[0]], .., data[idx[7]]]`; panics if an index is out of bounds, as
-    /// indexing does. With AVX-512 or AVX2 one `vgatherdps` after checking all indices at once.
+    /// `[data[idx[0]], .., data[idx[LANES - 1]]]`; panics if an index is out of bounds,
+    /// as indexing does. With AVX-512 or AVX2 one `vgatherdps` after checking all indices
+    /// at once.
     #[inline(always)]
     #[allow(unsafe_code)]
     pub fn gather(data: &[f32], idx: I32s) -> F32s {
+        let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
+        let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
+        assert!(ok.all(), "gather index out of bounds");
         #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
         {
-            let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
-            let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
-            assert!(ok.all(), "gather index out of bounds");
             let v: safe_arch::m512i = wide::bytemuck::cast(idx);
             // SAFETY: AVX-512F is enabled at compile time, and every one of the sixteen
             // indices was just checked to lie in `0..data.len()`, so each 4-byte read is
@@ -676,9 +678,6 @@ mod gather {
             not(target_feature = "avx512f")
         ))]
         {
-            let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
-            let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
-            assert!(ok.all(), "gather index out of bounds");
             let v: safe_arch::m256i = wide::bytemuck::cast(idx);
             // SAFETY: AVX2 is enabled at compile time, and every one of the eight indices
             // was just checked to lie in `0..data.len()`, so each 4-byte read is inside

@@ -146,8 +146,9 @@ impl CpuSsro {
             self.rays = Some((proj, ssro::RayTable::new(&proj)));
         }
         let rays = &self.rays.as_ref().expect("just set").1;
-        // The skip reads pyramid tiles as wide as eight samples; with steps so long that
-        // even a diagonal run of eight samples needs wider tiles than it reads, none is built.
+        // The skip reads pyramid tiles as wide as a window of samples (`lanes::WINDOW`);
+        // with steps so long that even a diagonal window needs wider tiles than it reads,
+        // none is built.
         let diagonal = crate::lanes::chunk_extent(constants.step_px, FRAC_1_SQRT_2);
         let hiz = if self.skip_empty && diagonal <= crate::lanes::MAX_SKIP_TILE_PX {
             self.hiz.build(&g.depth, g.width, g.height);
