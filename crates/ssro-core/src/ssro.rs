@@ -500,8 +500,13 @@ pub const SKIP_SIN: f32 = 0.001_999_998_7;
 /// `cos(SKIP_CONE_MARGIN)`, rounded to f32 (a test checks it).
 pub const SKIP_COS: f32 = 0.999_998;
 
-/// A half-space that holds every sample the blocked test of one pixel can block, for
-/// skipping empty space; see [`cone_half_space`].
+/// Relative margin by which [`SkipPlane::far`] lies beyond `z_P + radius`: far more
+/// than the float `|w|` can fall short of `|w.z|` (a few units of `2^-24`), so that a
+/// skip never drops a sample within the radius.
+pub const SKIP_FAR_MARGIN: f32 = 1e-5;
+
+/// A half-space that holds every sample the blocked test of one pixel can block, and a
+/// depth beyond which none can, for skipping empty space; see [`cone_half_space`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SkipPlane {
     /// Normal `m` of the plane through `P`: a sample `w = P_i - P` can block only if
@@ -509,19 +514,23 @@ pub struct SkipPlane {
     pub m: Vec3,
     /// `m.P` less a margin of `1e-4 |P|` that covers the rounding of the skip test.
     pub limit: f32,
+    /// `(z_P + radius) (1 + SKIP_FAR_MARGIN)`: a sample at a depth `z` beyond it is
+    /// outside the radius, because `|w| >= |w.z| = z - z_P` (its view ray's `z`
+    /// component is exactly `-1`), so it cannot block.
+    pub far: f32,
 }
 
-/// The [`SkipPlane`] of a pixel at `p` with unit normal `n` and blocked-test cosine
-/// `cos_t`: the plane through `P` tangent to the blocking cone (axis `n`, half-angle
-/// `acos(cos_t)` widened by [`SKIP_CONE_MARGIN`]) along its generator on the side of
-/// the reflection ray. `None` where the widened cone reaches a right angle (no such
-/// plane) or the view ray is along `n`.
+/// The [`SkipPlane`] of a pixel at `p` with unit normal `n`, blocked-test cosine
+/// `cos_t` and blocking radius `radius`: the plane through `P` tangent to the blocking
+/// cone (axis `n`, half-angle `acos(cos_t)` widened by [`SKIP_CONE_MARGIN`]) along its
+/// generator on the side of the reflection ray. `None` where the widened cone reaches a
+/// right angle (no such plane) or the view ray is along `n`.
 ///
 /// Why it holds the cone: with `t` the unit tangent toward the reflection and `theta`
 /// the widened half-angle, `m = sin(theta) n - cos(theta) t`, and a direction `u` at
 /// angle `phi <= theta` from `n` has `m.u >= sin(theta - phi) >= 0`.
 #[inline]
-pub fn cone_half_space(p: Vec3, n: Vec3, cos_t: f32) -> Option<SkipPlane> {
+pub fn cone_half_space(p: Vec3, n: Vec3, cos_t: f32, radius: f32) -> Option<SkipPlane> {
     let v = (-p).normalize();
     let t = n.dot(v) * n - v; // toward the reflection r = 2 (n.v) n - v
     let tl = t.length();
@@ -540,6 +549,7 @@ pub fn cone_half_space(p: Vec3, n: Vec3, cos_t: f32) -> Option<SkipPlane> {
     Some(SkipPlane {
         m,
         limit: m.dot(p) - 1e-4 * p.length(),
+        far: (-p.z + radius) * (1.0 + SKIP_FAR_MARGIN),
     })
 }
 
@@ -549,12 +559,13 @@ impl SkipPlane {
     /// (`ux` over its columns, `vy` over its rows, low then high, as [`PixelRays`] gives
     /// them).
     ///
-    /// A texel with ray `q = (ux, vy, -1)` and depth `z >= zmin` stands at `z q`, and
-    /// `m.(z q - P) < 0` for every one of them when `m.q <= 0` over the region (its
-    /// largest value over the box is at a corner) and `zmin (m.q) < m.P`.
+    /// A texel with ray `q = (ux, vy, -1)` and depth `z >= zmin` stands at `z q`. None
+    /// of them is within the radius when `zmin > far`; and `m.(z q - P) < 0` for every
+    /// one of them when `m.q <= 0` over the region (its largest value over the box is at
+    /// a corner) and `zmin (m.q) < m.P`.
     #[inline]
     pub fn region_cannot_block(&self, zmin: f32, ux: (f32, f32), vy: (f32, f32)) -> bool {
-        if zmin == f32::MAX {
+        if zmin == f32::MAX || zmin > self.far {
             return true;
         }
         let m = self.m;

@@ -18,14 +18,15 @@
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
 //!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthPyramid`])
-//!   lies behind its pixel's [`ssro::SkipPlane`].
+//!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches.
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! The depth reads of a step are one gather, AVX-512 or AVX2 (`gather`, the workspace's
-//! one `unsafe` function, after checking all indices against the slice); without AVX2
-//! they are indexed reads. The lane count is fixed when the crate is compiled, by
+//! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`gather_masked`,
+//! the workspace's one `unsafe` function, after checking against the slice every index
+//! it reads): lanes that do not march or whose sample is outside the image read nothing.
+//! Without AVX2 they are indexed reads. The lane count is fixed when the crate is compiled, by
 //! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
 //! (`.cargo/config.toml`).
 
@@ -105,16 +106,25 @@ pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
     (WINDOW - 1) as f32 * step_px * d_max + 2.0
 }
 
-/// The texels of sample `i` (a vector of exact sample indices) of marches from `s` along
-/// `d` with start offsets `j`: `floor(s + (i + j) step d)`, as [`MarchStart::position`]
+/// The positions of sample `i` (a vector of exact sample indices) of marches from `s`
+/// along `d` with start offsets `j`: `s + (i + j) step d`, as [`MarchStart::position`]
 /// computes it.
 #[inline(always)]
-fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants) -> [F32s; 2] {
+fn sample_points(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants) -> [F32s; 2] {
     let a = (i + j) * F32s::splat(c.step_px);
-    [(s[0] + a * d[0]).floor(), (s[1] + a * d[1]).floor()]
+    [s[0] + a * d[0], s[1] + a * d[1]]
 }
 
-/// Lanes whose texel `(tx, ty)` (whole numbers) lies in the image.
+/// The texels of sample `i`: the floors of [`sample_points`].
+#[inline(always)]
+fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants) -> [F32s; 2] {
+    let [x, y] = sample_points(i, s, d, j, c);
+    [x.floor(), y.floor()]
+}
+
+/// Lanes whose texel `(floor(tx), floor(ty))` lies in the image. The same lanes whether
+/// or not `tx` and `ty` are floored first: the image's bounds are whole numbers, and a
+/// NaN is outside either way.
 #[inline(always)]
 fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
     let zero = F32s::ZERO;
@@ -193,9 +203,10 @@ struct Starts {
     /// Bits of the lanes that march; the others' verdict is in `verdict`.
     march: u32,
     verdict: [Visibility; LANES],
-    /// The [`SkipPlane`] `m` and `limit`, for the lanes in the bits of `plane`.
+    /// The [`SkipPlane`] `m`, `limit` and `far`, for the lanes in the bits of `plane`.
     m: [F32s; 3],
     limit: F32s,
+    far: F32s,
     plane: u32,
 }
 
@@ -216,7 +227,7 @@ impl Starts {
         if depth.len() == LANES {
             return march_starts(x0, y, depth, normals, c, rays);
         }
-        let mut f = [[0.0f32; LANES]; 14];
+        let mut f = [[0.0f32; LANES]; 15];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface; LANES];
         for l in 0..depth.len() {
@@ -230,9 +241,10 @@ impl Starts {
                     for (k, v) in v.into_iter().chain(v2).enumerate() {
                         f[k][l] = v;
                     }
-                    if let Some(sp) = cone_half_space(m.p, m.n, m.cos_t) {
+                    if let Some(sp) = cone_half_space(m.p, m.n, m.cos_t, c.radius) {
                         plane |= 1 << l;
-                        for (k, v) in [sp.m.x, sp.m.y, sp.m.z, sp.limit].into_iter().enumerate() {
+                        let v = [sp.m.x, sp.m.y, sp.m.z, sp.limit, sp.far];
+                        for (k, v) in v.into_iter().enumerate() {
                             f[10 + k][l] = v;
                         }
                     }
@@ -251,6 +263,7 @@ impl Starts {
             verdict,
             m: [v[10], v[11], v[12]],
             limit: v[13],
+            far: v[14],
             plane,
         }
     }
@@ -313,10 +326,10 @@ fn march_group(
     // Pixel columns and row, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
     let (xf, yf) = (splat(x0 as f32) + lane, splat(y as f32));
     let s = [xf + half, yf + half];
-    // A texel every lane may read: its own pixel, or the row's last one past the row.
-    let home = xf.min(splat((w - 1) as f32));
     let [px, py, pz] = st.p;
     let [nx, ny, nz] = st.n;
+    // `-nz`, for the `z` part of the dot product without negating `w.z` (below).
+    let nz_neg = -nz;
     let (radius, cos_t) = (splat(c.radius), st.cos_t);
     let wi = I32s::splat(w as i32);
     let count = I32s::new(st.count.map(|n| n as i32));
@@ -330,19 +343,20 @@ fn march_group(
     let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
         -((st.march >> l & 1) as i32)
     })));
-    // The texels of step `i` for the lanes in `mask` (the others read `home`), and which
-    // lanes' samples are inside the image.
+    // The texels of step `i`, read for the lanes in `mask` whose samples are inside the
+    // image, and which lanes' samples are inside.
     let fetch = |i: u32, mask: F32s| {
-        // Sample `i` of every lane (`i` is exact in f32) and its texel.
-        let [tx, ty] = sample_texels(splat(i as f32), s, st.d, st.j, c);
-        let inside = in_image(tx, ty, c);
-        let reads = mask & inside;
-        let (fx, fy) = (reads.select(tx, home), reads.select(ty, yf));
-        let texel = fy.fast_trunc_int() * wi + fx.fast_trunc_int();
-        let z = gather::gather(depth, texel);
+        // Sample `i` of every lane (`i` is exact in f32). Inside the image a position is
+        // not negative, so truncation is its floor: the texel the scalar march reads.
+        // Outside, column, row and index are meaningless and never read or tested.
+        let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
+        let inside = in_image(x, y, c);
+        let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
+        let texel = ty * wi + tx;
+        let z = gather::gather_masked(depth, texel, mask & inside);
         Fetched {
-            fx,
-            fy,
+            tx,
+            ty,
             texel,
             z,
             inside,
@@ -390,22 +404,25 @@ fn march_group(
         // never blocks.
         let reads = live;
         let Fetched {
-            fx, fy, texel, z, ..
+            tx, ty, texel, z, ..
         } = cur;
-        let (ux, vy) = pixel_rays(fx, fy, c);
-        // `reconstruct_with(..) - p` and `is_blocked`, operation for operation.
+        let (ux, vy) = pixel_rays(tx.round_float(), ty.round_float(), c);
+        // `reconstruct_with(..) - p` and `is_blocked`, operation for operation, but for
+        // `w.z = -z - p.z`, which is `-(z + p.z)` exactly (rounding is symmetric), so
+        // `wz_neg = z + p.z` gives the same `w.z * w.z`, and `-n.z * wz_neg` the same
+        // `n.z * w.z`, up to the sign of a zero, which no comparison below sees.
         let wx = ux * z - px;
         let wy = vy * z - py;
-        let wz = -z - pz;
-        let len = (wx * wx + wy * wy + wz * wz).sqrt();
-        let dot = nx * wx + ny * wy + nz * wz;
+        let wz_neg = z + pz;
+        let len = (wx * wx + wy * wy + wz_neg * wz_neg).sqrt();
+        let dot = nx * wx + ny * wy + nz_neg * wz_neg;
         let hit = reads & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
         let mut blocked = hit.to_bitmask();
         // A lane's blocking sample decides, unless the ray passes behind it.
         while blocked != 0 {
             let l = blocked.trailing_zeros() as usize;
             blocked &= blocked - 1;
-            let (bx, by) = (fx.to_array()[l] as u32, fy.to_array()[l] as u32);
+            let (bx, by) = (tx.to_array()[l] as u32, ty.to_array()[l] as u32);
             let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
             let m = st.lane(l, x0, y);
             let t = texel.to_array()[l] as usize;
@@ -423,8 +440,8 @@ fn march_group(
 /// the image.
 #[derive(Clone, Copy)]
 struct Fetched {
-    fx: F32s,
-    fy: F32s,
+    tx: I32s,
+    ty: I32s,
     texel: I32s,
     z: F32s,
     inside: F32s,
@@ -519,7 +536,7 @@ impl<'a> SkipWindow<'a> {
         );
         let mq = mx * qx + my * qy - mz;
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
-        let pass = nonempty & (zmin.simd_eq(splat(f32::MAX)) | behind);
+        let pass = nonempty & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
         (pass.to_bitmask(), exist & !inside)
     }
 }
@@ -614,6 +631,7 @@ fn march_starts(
         sin_w * nz - cos_w * tz,
     );
     let limit = (mx * px + my * py + mz * pz) - splat(1e-4) * len;
+    let far = (zz + splat(c.radius)) * splat(1.0 + ssro::SKIP_FAR_MARGIN);
 
     let count = max0(n).fast_trunc_int().to_array();
     let count = std::array::from_fn(|l| {
@@ -646,6 +664,7 @@ fn march_starts(
         }),
         m: [mx, my, mz],
         limit,
+        far,
         plane: !no_plane.to_bitmask() & ((1 << LANES) - 1),
     }
 }
@@ -655,21 +674,38 @@ mod gather {
     use super::{F32s, I32s};
 
     /// `[data[idx[0]], .., data[idx[LANES - 1]]]`; panics if an index is out of bounds,
-    /// as indexing does. With AVX-512 or AVX2 one `vgatherdps` after checking all indices
-    /// at once.
+    /// as indexing does.
+    #[inline(always)]
+    pub fn gather(data: &[f32], idx: I32s) -> F32s {
+        gather_masked(data, idx, F32s::splat(f32::from_bits(u32::MAX)))
+    }
+
+    /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0;
+    /// panics if one of those indices is out of bounds, as indexing does. The other
+    /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
+    /// `vgatherdps` after checking the indices at once.
     #[inline(always)]
     #[allow(unsafe_code)]
-    pub fn gather(data: &[f32], idx: I32s) -> F32s {
+    pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
         let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
-        assert!(ok.all(), "gather index out of bounds");
+        let read: I32s = wide::bytemuck::cast(mask);
+        assert!((read & !ok).none(), "gather index out of bounds");
         #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
         {
             let v: safe_arch::m512i = wide::bytemuck::cast(idx);
-            // SAFETY: AVX-512F is enabled at compile time, and every one of the sixteen
-            // indices was just checked to lie in `0..data.len()`, so each 4-byte read is
-            // inside `data`.
-            let r = unsafe { std::arch::x86_64::_mm512_i32gather_ps::<4>(v.0, data.as_ptr()) };
+            let k = mask.to_bitmask() as u16;
+            // SAFETY: AVX-512F is enabled at compile time, and every index whose lane
+            // is in `k` was just checked to lie in `0..data.len()`, so each 4-byte read
+            // is inside `data`; the lanes not in `k` read nothing.
+            let r = unsafe {
+                std::arch::x86_64::_mm512_mask_i32gather_ps::<4>(
+                    std::arch::x86_64::_mm512_setzero_ps(),
+                    k,
+                    v.0,
+                    data.as_ptr(),
+                )
+            };
             wide::bytemuck::cast(safe_arch::m512(r))
         }
         #[cfg(all(
@@ -679,16 +715,31 @@ mod gather {
         ))]
         {
             let v: safe_arch::m256i = wide::bytemuck::cast(idx);
-            // SAFETY: AVX2 is enabled at compile time, and every one of the eight indices
-            // was just checked to lie in `0..data.len()`, so each 4-byte read is inside
-            // `data`.
-            let r = unsafe { std::arch::x86_64::_mm256_i32gather_ps::<4>(data.as_ptr(), v.0) };
+            let m: safe_arch::m256 = wide::bytemuck::cast(mask);
+            // SAFETY: AVX2 is enabled at compile time, and every index whose lane has
+            // its sign bit set in `m` (mask lanes are all ones or all zeros) was just
+            // checked to lie in `0..data.len()`, so each 4-byte read is inside `data`;
+            // the other lanes read nothing.
+            let r = unsafe {
+                std::arch::x86_64::_mm256_mask_i32gather_ps::<4>(
+                    std::arch::x86_64::_mm256_setzero_ps(),
+                    data.as_ptr(),
+                    v.0,
+                    m.0,
+                )
+            };
             wide::bytemuck::cast(safe_arch::m256(r))
         }
         #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         {
-            let i = idx.to_array();
-            F32s::new(std::array::from_fn(|l| data[i[l] as usize]))
+            let (i, r) = (idx.to_array(), read.to_array());
+            F32s::new(std::array::from_fn(|l| {
+                if r[l] != 0 {
+                    data[i[l] as usize]
+                } else {
+                    0.0
+                }
+            }))
         }
     }
 }

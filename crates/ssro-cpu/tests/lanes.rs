@@ -1,6 +1,7 @@
 //! The CPU pass's fast march (8 or 16 lanes, batched set-up, empty-space skipping) against
 //! the core's scalar march: the same verdict at every pixel, bit for bit, whatever the
-//! parameters; and the pieces it rests on: the skip plane holds every blocking sample,
+//! parameters; and the pieces it rests on: the skip plane and depth bound hold every
+//! blocking sample,
 //! the pyramid's minimum is never above the true one, storage is reused.
 
 use glam::Vec3;
@@ -169,8 +170,8 @@ impl Rng {
 #[test]
 fn every_sample_the_blocked_test_blocks_lies_in_the_skip_half_space() {
     let mut rng = Rng(1);
-    let (mut blocked, mut planes) = (0, 0);
-    for _ in 0..20_000 {
+    let (mut blocked, mut planes, mut beyond) = (0, 0, 0);
+    for k in 0..20_000 {
         let p = Vec3::new(
             rng.next() * 8.0 - 4.0,
             rng.next() * 8.0 - 4.0,
@@ -183,27 +184,82 @@ fn every_sample_the_blocked_test_blocks_lies_in_the_skip_half_space() {
         let cos_a = n.dot((-p).normalize());
         let bias = rng.next() * 0.1;
         let cos_t = (cos_a.acos() - bias).max(0.0).cos();
-        let Some(sp) = cone_half_space(p, n, cos_t) else {
+        // Every other case has a finite radius, for the skip's depth bound.
+        let radius = if k % 2 == 0 {
+            f32::INFINITY
+        } else {
+            0.01 + 8.0 * rng.next()
+        };
+        let Some(sp) = cone_half_space(p, n, cos_t, radius) else {
             continue;
         };
         planes += 1;
-        for _ in 0..20 {
-            // Samples near the cone's surface, where rounding decides.
-            let w = rng.unit() * (0.001 + 10.0 * rng.next());
-            if is_blocked(n, w, cos_t, f32::INFINITY) {
+        for s in 0..20 {
+            // Samples near the cone's surface, where rounding decides; with a finite
+            // radius half of them within a millionth of the radius, where the depth
+            // bound decides.
+            let len = if radius.is_finite() && s % 2 == 0 {
+                radius * (1.0 + 2e-6 * (rng.next() - 0.5))
+            } else {
+                0.001 + 10.0 * rng.next()
+            };
+            let w = rng.unit() * len;
+            let q = (p + w) / -(p + w).z;
+            let z = -(p + w).z;
+            if is_blocked(n, w, cos_t, radius) {
                 blocked += 1;
                 assert!(sp.m.dot(w) > 0.0, "p {p} n {n} cos_t {cos_t} w {w}");
                 // And the region test never skips a region that holds it.
-                let q = (p + w) / -(p + w).z;
-                let z = -(p + w).z;
-                assert!(!sp.region_cannot_block(z, (q.x, q.x), (q.y, q.y)));
+                assert!(
+                    !sp.region_cannot_block(z, (q.x, q.x), (q.y, q.y)),
+                    "p {p} n {n} cos_t {cos_t} radius {radius} w {w}"
+                );
+            } else if z > sp.far {
+                beyond += 1;
+                assert!(sp.region_cannot_block(z, (q.x, q.x), (q.y, q.y)));
             }
         }
     }
     assert!(
-        planes > 10_000 && blocked > 10_000,
-        "{planes} planes, {blocked} blocked"
+        planes > 10_000 && blocked > 10_000 && beyond > 10_000,
+        "{planes} planes, {blocked} blocked, {beyond} beyond the depth bound"
     );
+}
+
+#[test]
+fn the_depth_bound_holds_samples_straight_behind_the_pixel_at_the_radius() {
+    // Where the bound is tight: a sample deeper than `P` by nearly the radius, along
+    // the view axis, so that its depth difference is almost its distance.
+    let mut rng = Rng(5);
+    let mut blocked = 0;
+    for _ in 0..200_000 {
+        let p = Vec3::new(
+            rng.next() * 16.0 - 8.0,
+            rng.next() * 16.0 - 8.0,
+            -0.2 - 4.0 * rng.next(),
+        );
+        let mut n = rng.unit();
+        if n.dot(-p) < 0.0 {
+            n = -n;
+        }
+        let cos_t = n.dot((-p).normalize()).acos().cos();
+        let radius = 0.01 + 8.0 * rng.next();
+        let Some(sp) = cone_half_space(p, n, cos_t, radius) else {
+            continue;
+        };
+        let dir = (Vec3::NEG_Z + 1e-4 * rng.unit()).normalize();
+        let w = dir * radius * (1.0 - 1e-7 * rng.next());
+        if is_blocked(n, w, cos_t, radius) {
+            blocked += 1;
+            let (q, z) = ((p + w) / -(p + w).z, -(p + w).z);
+            assert!(
+                !sp.region_cannot_block(z, (q.x, q.x), (q.y, q.y)),
+                "p {p} n {n} radius {radius} w {w}: far {} z {z}",
+                sp.far
+            );
+        }
+    }
+    assert!(blocked > 1_000, "{blocked} blocked");
 }
 
 #[test]
