@@ -165,6 +165,23 @@ impl Rng {
             }
         }
     }
+    /// A pixel's `P` (`x` and `y` within `half` of the axis, depth from `near` to
+    /// `near + span`), a unit normal facing the camera, and the blocked-test cosine for
+    /// a bias of up to `max_bias` radians.
+    fn pixel(&mut self, half: f32, near: f32, span: f32, max_bias: f32) -> (Vec3, Vec3, f32) {
+        let p = Vec3::new(
+            self.next() * 2.0 * half - half,
+            self.next() * 2.0 * half - half,
+            -near - span * self.next(),
+        );
+        let mut n = self.unit();
+        if n.dot(-p) < 0.0 {
+            n = -n;
+        }
+        let cos_a = n.dot((-p).normalize());
+        let bias = self.next() * max_bias;
+        (p, n, (cos_a.acos() - bias).max(0.0).cos())
+    }
 }
 
 #[test]
@@ -172,18 +189,7 @@ fn every_sample_the_blocked_test_blocks_lies_in_the_skip_half_space() {
     let mut rng = Rng(1);
     let (mut blocked, mut planes, mut beyond) = (0, 0, 0);
     for k in 0..20_000 {
-        let p = Vec3::new(
-            rng.next() * 8.0 - 4.0,
-            rng.next() * 8.0 - 4.0,
-            -0.5 - 20.0 * rng.next(),
-        );
-        let mut n = rng.unit();
-        if n.dot(-p) < 0.0 {
-            n = -n;
-        }
-        let cos_a = n.dot((-p).normalize());
-        let bias = rng.next() * 0.1;
-        let cos_t = (cos_a.acos() - bias).max(0.0).cos();
+        let (p, n, cos_t) = rng.pixel(4.0, 0.5, 20.0, 0.1);
         // Every other case has a finite radius, for the skip's depth bound.
         let radius = if k % 2 == 0 {
             f32::INFINITY
@@ -233,16 +239,7 @@ fn the_depth_bound_holds_samples_straight_behind_the_pixel_at_the_radius() {
     let mut rng = Rng(5);
     let mut blocked = 0;
     for _ in 0..200_000 {
-        let p = Vec3::new(
-            rng.next() * 16.0 - 8.0,
-            rng.next() * 16.0 - 8.0,
-            -0.2 - 4.0 * rng.next(),
-        );
-        let mut n = rng.unit();
-        if n.dot(-p) < 0.0 {
-            n = -n;
-        }
-        let cos_t = n.dot((-p).normalize()).acos().cos();
+        let (p, n, cos_t) = rng.pixel(8.0, 0.2, 4.0, 0.0);
         let radius = 0.01 + 8.0 * rng.next();
         let Some(sp) = cone_half_space(p, n, cos_t, radius) else {
             continue;
