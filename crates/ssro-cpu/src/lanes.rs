@@ -26,9 +26,9 @@
 //! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`gather_masked`,
 //! the workspace's one `unsafe` function, after checking against the slice every index
 //! it reads): lanes that do not march or whose sample is outside the image read nothing.
-//! Without AVX2 they are indexed reads. The lane count is fixed when the crate is compiled, by
-//! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
-//! (`.cargo/config.toml`).
+//! Without AVX2 they are indexed reads. The lane count is fixed when the crate is
+//! compiled, by `target_feature = "avx512f"`: the workspace builds for the CPU that
+//! builds it (`.cargo/config.toml`).
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -54,9 +54,9 @@ pub type I32s = wide::i32x8;
 
 use crate::hiz::MinDepthPyramid;
 
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (measured
-/// 17-27% faster than 8 on this project's AVX-512 machine across the nave, dragon and
-/// cathedral, as the best of 20 runs), else 8.
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (20-25% faster
+/// than the 8-lane build for x86-64-v3 on this project's AVX-512 machine, on the nave,
+/// dragon and cathedral, as the best of 25 alternated runs), else 8.
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
@@ -67,8 +67,9 @@ pub const LANES: usize = 8;
 pub const WINDOW: u32 = 8;
 
 /// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
-/// inserted in registers: going through memory (`F32s::new` of an array) stalled on store
-/// forwarding, the hottest instruction of the pass in a profile.
+/// inserted in registers: when this was written, going through memory (`F32s::new` of an
+/// array) stalled on store forwarding, the hottest instruction of the 8-lane pass in a
+/// profile (not measured again since).
 #[inline(always)]
 fn lanes_of(v: [f32; LANES]) -> F32s {
     #[cfg(all(
@@ -290,14 +291,14 @@ impl Starts {
 /// its `count`, as the scalar loop does; the group stops when no lane marches.
 ///
 /// Neighbouring pixels march along nearly the same line, so one step's reads lie
-/// near each other in the image, and no lane waits for another pixel's set-up. The reads of step
-/// `i + 1` are made before the arithmetic of step `i`, so that the gather's latency is
-/// hidden behind it (about 5% on the nave, measured as the best of 20 runs).
+/// near each other in the image, and no lane waits for another pixel's set-up. The reads
+/// of step `i + 1` are made before the arithmetic of step `i`, so that the gather's
+/// latency overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
+/// of 25 alternated runs: a small gain on this noisy machine).
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the pyramid is given, the next
-/// [`WINDOW`] samples
-/// of every marching lane are tested at once ([`SkipWindow`]); when none of them can
-/// block, in any lane, those steps are not taken.
+/// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
+/// none of them can block, in any lane, those steps are not taken.
 #[inline]
 fn march_group(
     x0: u32,
@@ -397,7 +398,8 @@ fn march_group(
             break;
         }
         if i + 1 < ends {
-            ahead = Some(fetch(i + 1, live & exists(i + 1)));
+            // Lanes past their last sample by then read too: the loop's head drops them.
+            ahead = Some(fetch(i + 1, live));
         }
         // A sample on the pixel's own texel is read and tested where the scalar loop
         // passes over it: its `w` is exactly zero (the same operations give `P`), so it
@@ -521,9 +523,8 @@ impl<'a> SkipWindow<'a> {
         );
         let tw = I32s::splat(self.tiles_w);
         let (r0, r1) = (lyi * tw, hyi * tw);
-        // Empty boxes read tile 0 and are masked below.
-        let ok: I32s = wide::bytemuck::cast(nonempty);
-        let at = |r: I32s, cc: I32s| gather::gather(self.tiles, ok & (r + cc));
+        // Empty boxes read nothing and are masked below.
+        let at = |r: I32s, cc: I32s| gather::gather_masked(self.tiles, r + cc, nonempty);
         let zmin = at(r0, lxi)
             .min(at(r0, hxi))
             .min(at(r1, lxi).min(at(r1, hxi)));
@@ -677,7 +678,7 @@ mod gather {
     /// as indexing does.
     #[inline(always)]
     pub fn gather(data: &[f32], idx: I32s) -> F32s {
-        gather_masked(data, idx, F32s::splat(f32::from_bits(u32::MAX)))
+        gather_masked(data, idx, wide::bytemuck::cast(I32s::splat(-1)))
     }
 
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0;
@@ -746,8 +747,15 @@ mod gather {
 
 #[cfg(test)]
 mod tests {
-    use super::gather::gather;
-    use super::{I32s, LANES};
+    use super::gather::{gather, gather_masked};
+    use super::{F32s, I32s, LANES};
+
+    /// The lanes in the bits of `bits`, as a mask.
+    fn lanes(bits: u32) -> F32s {
+        wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
+            -((bits >> l & 1) as i32)
+        })))
+    }
 
     /// Indices `0..LANES` with lane `k` set to `v`.
     fn with(k: usize, v: i32) -> I32s {
@@ -768,6 +776,31 @@ mod tests {
     fn gather_past_the_end_panics() {
         let data = [1.0f32; LANES];
         gather(&data, with(LANES - 1, LANES as i32));
+    }
+
+    #[test]
+    fn a_masked_gather_reads_only_its_lanes() {
+        let data: Vec<f32> = (1..=LANES).map(|i| i as f32).collect();
+        // The odd lanes hold indices far out of bounds, and are not read.
+        let idx = I32s::new(std::array::from_fn(|l| {
+            if l % 2 == 0 {
+                (LANES - 1 - l) as i32
+            } else {
+                i32::MIN + l as i32
+            }
+        }));
+        let even = (0..LANES).step_by(2).fold(0, |b, l| b | 1 << l);
+        let got = gather_masked(&data, idx, lanes(even)).to_array();
+        let want: [f32; LANES] =
+            std::array::from_fn(|l| if l % 2 == 0 { data[LANES - 1 - l] } else { 0.0 });
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    #[should_panic(expected = "out of bounds")]
+    fn a_masked_gather_checks_the_lanes_it_reads() {
+        let data = [1.0f32; LANES];
+        gather_masked(&data, with(5, LANES as i32), lanes(1 << 5));
     }
 
     #[test]

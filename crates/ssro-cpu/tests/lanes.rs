@@ -1,8 +1,7 @@
 //! The CPU pass's fast march (8 or 16 lanes, batched set-up, empty-space skipping) against
 //! the core's scalar march: the same verdict at every pixel, bit for bit, whatever the
 //! parameters; and the pieces it rests on: the skip plane and depth bound hold every
-//! blocking sample,
-//! the pyramid's minimum is never above the true one, storage is reused.
+//! blocking sample, the pyramid's minimum is never above the true one, storage is reused.
 
 use glam::Vec3;
 use ssro_core::builtin;
