@@ -1,22 +1,42 @@
-//! A min-depth pyramid: per tile of `2^L x 2^L` texels the nearest surface depth, for the
-//! lane march to skip stretches of samples that cannot block
-//! ([`ssro_core::ssro::SkipPlane`]).
+//! Min-depth tiles: for tiles of `2^s x 2^s` texels and every run of up to [`SPAN`] x
+//! [`SPAN`] of them, the nearest surface depth over the run. The lane march bounds the
+//! depth over any box of texels with one read, and skips stretches of samples that cannot
+//! block ([`ssro_core::ssro::SkipPlane`]).
+//!
+//! A box is bounded by the tiles that hold it, rounded out to whole tiles, rather than by
+//! the 2 x 2 tiles of a coarser level that a min-depth pyramid reads. On the nave at step 4,
+//! 74% of the skip tests (all 16 lanes at once) passed this way, against 64% with the
+//! pyramid this replaced and 80% for the true minimum over each box. The group steps fell
+//! from 3.07M to 2.33M a frame, and the test is one gather instead of four.
 
 use rayon::prelude::*;
 use ssro_core::ssro::NO_SURFACE;
 
-/// Levels 1.. of a min-depth pyramid over a depth image (level 0 is the image). Texels
-/// without a surface count as `f32::MAX`. Built again for every frame into the same
-/// storage.
+/// The most tiles, along either axis, of a box that [`MinDepthTiles::min_over`] bounds.
+pub const SPAN: u32 = 5;
+
+/// The smallest tiles, as a power of two (8 px). With [`SPAN`] 5 they hold the windows
+/// of steps up to 4 px; finer tiles with a [`SPAN`] of 9, so that they hold those too,
+/// were slower on the nave and cathedral (81 planes to build, 26 MB at 1280x1024).
+pub const MIN_SHIFT: u32 = 3;
+
+/// The largest tiles, as a power of two (256 px), for steps up to about 146 px.
+pub const MAX_SHIFT: u32 = 8;
+
+/// For tiles of `2^shift` texels and every run of `a x b` of them (`a, b` in `1..=SPAN`)
+/// that starts at tile `(tx, ty)`: the nearest surface depth over those texels, or
+/// `f32::MAX` where none has a surface. Built again for every frame into the same storage.
 #[derive(Clone, Debug, Default)]
-pub struct MinDepthPyramid {
-    /// `(offset, width, height)` of level `L` at index `L - 1`.
-    levels: Vec<(usize, u32, u32)>,
+pub struct MinDepthTiles {
+    shift: u32,
+    tiles_w: u32,
+    tiles_h: u32,
+    /// `SPAN * SPAN` planes of `tiles_w * tiles_h` values; plane `(a - 1) * SPAN + b - 1`
+    /// holds the runs of `a` tiles across and `b` down.
     data: Vec<f32>,
-    size: (u32, u32),
 }
 
-/// Depth as the pyramid counts it.
+/// Depth as the tiles count it.
 #[inline(always)]
 fn surface_or_max(z: f32) -> f32 {
     if z > NO_SURFACE {
@@ -26,97 +46,123 @@ fn surface_or_max(z: f32) -> f32 {
     }
 }
 
-impl MinDepthPyramid {
-    /// An empty pyramid; [`MinDepthPyramid::build`] sizes it.
+impl MinDepthTiles {
+    /// Empty tiles; [`MinDepthTiles::build`] sizes them.
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Fills the pyramid from a `width x height` depth image, down to one texel. Storage
-    /// is allocated only when the size changes.
-    pub fn build(&mut self, depth: &[f32], width: u32, height: u32) {
+    /// The tile size as a power of two, from [`MIN_SHIFT`] to [`MAX_SHIFT`], for boxes
+    /// whose texel columns and rows differ by at most `span` (largest minus smallest): the
+    /// finest at which such a box lies in at most [`SPAN`] x [`SPAN`] tiles. `None` where
+    /// that needs tiles wider than `2^MAX_SHIFT`.
+    pub fn shift_for(span: u32) -> Option<u32> {
+        // A box of columns `x..=x + span` covers `(x mod t + span) / t + 1` tiles of
+        // width `t`, at most `SPAN` wherever it starts when `span <= (SPAN - 1) t`.
+        let t = span.div_ceil(SPAN - 1).max(1);
+        let shift = t
+            .checked_next_power_of_two()?
+            .trailing_zeros()
+            .max(MIN_SHIFT);
+        (shift <= MAX_SHIFT).then_some(shift)
+    }
+
+    /// Fills the tiles of `2^shift` texels (`shift` at most [`MAX_SHIFT`]) from a
+    /// `width x height` depth image. Storage is allocated only when it grows.
+    pub fn build(&mut self, depth: &[f32], width: u32, height: u32, shift: u32) {
         assert_eq!(depth.len(), (width * height) as usize, "depth image size");
-        if self.size != (width, height) {
-            self.levels.clear();
-            let (mut w, mut h, mut total) = (width, height, 0usize);
-            while w > 1 || h > 1 {
-                w = w.div_ceil(2);
-                h = h.div_ceil(2);
-                self.levels.push((total, w, h));
-                total += (w * h) as usize;
-            }
-            self.data = vec![f32::MAX; total];
-            self.size = (width, height);
-        }
-        let (mut src_w, mut src_h) = (width as usize, height as usize);
-        for l in 0..self.levels.len() {
-            let (off, w, _) = self.levels[l];
-            let w = w as usize;
-            let (done, rest) = self.data.split_at_mut(off);
-            let dst = &mut rest[..w * self.levels[l].2 as usize];
-            // Level 1 reads the image, the others the level above.
-            let src: &[f32] = if l == 0 {
-                depth
-            } else {
-                let (poff, pw, ph) = self.levels[l - 1];
-                &done[poff..poff + (pw * ph) as usize]
-            };
-            let first = l == 0;
-            dst.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-                let (y0, y1) = (2 * y, (2 * y + 1).min(src_h - 1));
-                for (x, out) in row.iter_mut().enumerate() {
-                    let (x0, x1) = (2 * x, (2 * x + 1).min(src_w - 1));
-                    let v = [
-                        src[y0 * src_w + x0],
-                        src[y0 * src_w + x1],
-                        src[y1 * src_w + x0],
-                        src[y1 * src_w + x1],
-                    ];
-                    let v = if first { v.map(surface_or_max) } else { v };
-                    *out = v[0].min(v[1]).min(v[2].min(v[3]));
+        assert!(shift <= MAX_SHIFT, "tiles of 2^{shift} texels");
+        let t = 1usize << shift;
+        let (tw, th) = (width.div_ceil(t as u32), height.div_ceil(t as u32));
+        (self.shift, self.tiles_w, self.tiles_h) = (shift, tw, th);
+        let plane = (tw * th) as usize;
+        self.data.resize(plane * (SPAN * SPAN) as usize, f32::MAX);
+        let (tw, th, w) = (tw as usize, th as usize, width as usize);
+        let span = SPAN as usize;
+        // Plane (1, 1): each tile's own minimum.
+        self.data[..plane]
+            .par_chunks_mut(tw)
+            .enumerate()
+            .for_each(|(ty, row)| {
+                let rows = ty * t..((ty + 1) * t).min(height as usize);
+                // Columns in blocks of whole tiles: first the minimum down each column
+                // (elementwise, so it vectorizes), then across each tile.
+                const BLOCK: usize = 1 << MAX_SHIFT;
+                for (bx, out) in row.chunks_mut(BLOCK / t).enumerate() {
+                    let x0 = bx * BLOCK;
+                    let n = BLOCK.min(w - x0);
+                    let mut col = [f32::MAX; BLOCK];
+                    for y in rows.clone() {
+                        let line = &depth[y * w + x0..y * w + x0 + n];
+                        for (c, &z) in col.iter_mut().zip(line) {
+                            *c = c.min(surface_or_max(z));
+                        }
+                    }
+                    for (o, tile) in out.iter_mut().zip(col[..n].chunks(t)) {
+                        *o = tile.iter().copied().fold(f32::MAX, f32::min);
+                    }
                 }
             });
-            (src_w, src_h) = (w, self.levels[l].2 as usize);
+        // Runs across: plane (a, 1) from (a - 1, 1) and the tile a - 1 further right.
+        // Runs down: plane (a, b) from (a, b - 1) and plane (a, 1) b - 1 rows lower. Runs
+        // that would leave the image are clamped to it; no box in the image reads them.
+        let at = |a: usize, b: usize| ((a - 1) * span + b - 1) * plane;
+        for a in 1..=span {
+            for b in 1..=span {
+                if a == 1 && b == 1 {
+                    continue;
+                }
+                let (src, dst) = self.data.split_at_mut(at(a, b));
+                let dst = &mut dst[..plane];
+                let (prev, one, di, dj) = if b == 1 {
+                    (at(a - 1, 1), at(1, 1), a - 1, 0)
+                } else {
+                    (at(a, b - 1), at(a, 1), 0, b - 1)
+                };
+                let (prev, one) = (&src[prev..prev + plane], &src[one..one + plane]);
+                // Serial: the planes are small, and one rayon task per row cost more
+                // than the work.
+                for (ty, out) in dst.chunks_mut(tw).enumerate() {
+                    let prev = &prev[ty * tw..(ty + 1) * tw];
+                    let oy = (ty + dj).min(th - 1);
+                    let one = &one[oy * tw..(oy + 1) * tw];
+                    let n = tw.saturating_sub(di);
+                    for ((o, &p), &q) in out[..n].iter_mut().zip(prev).zip(&one[di..]) {
+                        *o = p.min(q);
+                    }
+                    for (o, &p) in out[n..].iter_mut().zip(&prev[n..]) {
+                        *o = p.min(one[tw - 1]);
+                    }
+                }
+            }
         }
     }
 
-    /// Number of levels above the image (level 0).
-    pub fn levels(&self) -> usize {
-        self.levels.len()
-    }
-
-    /// Level `l` (`1..=levels()`): its texels, row-major, and its width.
-    pub fn level(&self, l: usize) -> (&[f32], u32) {
-        let (off, w, h) = self.levels[l - 1];
-        (&self.data[off..off + (w * h) as usize], w)
-    }
-
-    /// Whether there are no levels (a one-texel image).
+    /// Whether nothing is built yet.
     pub fn is_empty(&self) -> bool {
-        self.levels.is_empty()
+        self.data.is_empty()
     }
 
-    /// The finest level (at least 1, at most [`MinDepthPyramid::levels`]) whose tiles are
-    /// at least `extent` texels wide, so that a box of up to `extent` x `extent` texels
-    /// lies in at most 2 x 2 of its tiles.
-    pub fn level_for(&self, extent: f32) -> usize {
-        (extent.log2().ceil().max(1.0) as usize).min(self.levels.len())
+    /// The tile size as a power of two, the width in tiles and all planes' values, as
+    /// the lanes read them (`lanes::SkipWindow`): a run of `a x b` tiles from `(tx, ty)`
+    /// is at `((a - 1) SPAN + b - 1) plane + ty tiles_w + tx`, `plane` being
+    /// `tiles_w * tiles_h`.
+    pub fn layout(&self) -> (u32, u32, u32, &[f32]) {
+        (self.shift, self.tiles_w, self.tiles_h, &self.data)
     }
 
-    /// The smallest depth over the 2 x 2 tiles of `level` that hold the corners of the
-    /// texel box `x0..=x1`, `y0..=y1` (`f32::MAX` where none has a surface): a bound of
-    /// the box's own minimum when `level` is at least [`MinDepthPyramid::level_for`] of
-    /// its extent. The lane march reads the same four tiles with gathers
-    /// (`lanes::SkipWindow`). Not for an empty pyramid.
+    /// The smallest depth over the tiles that hold the texel box `x0..=x1`, `y0..=y1`
+    /// (`f32::MAX` where none has a surface), a bound of the box's own minimum; `None`
+    /// where the box spans more than [`SPAN`] tiles along an axis.
     #[inline]
-    pub fn min_over(&self, level: usize, x0: u32, y0: u32, x1: u32, y1: u32) -> f32 {
-        let (off, w, _) = self.levels[level - 1];
-        let (a, b) = ((x0 >> level) as usize, (x1 >> level) as usize);
-        let (r0, r1) = (
-            off + (y0 >> level) as usize * w as usize,
-            off + (y1 >> level) as usize * w as usize,
-        );
-        let d = &self.data;
-        d[r0 + a].min(d[r0 + b]).min(d[r1 + a].min(d[r1 + b]))
+    pub fn min_over(&self, x0: u32, y0: u32, x1: u32, y1: u32) -> Option<f32> {
+        let s = self.shift;
+        let (tx, ty) = (x0 >> s, y0 >> s);
+        let (a, b) = ((x1 >> s) - tx, (y1 >> s) - ty);
+        if a >= SPAN || b >= SPAN {
+            return None;
+        }
+        let plane = self.tiles_w * self.tiles_h;
+        Some(self.data[((a * SPAN + b) * plane + ty * self.tiles_w + tx) as usize])
     }
 }

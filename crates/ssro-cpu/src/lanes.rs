@@ -17,7 +17,7 @@
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
-//!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthPyramid`])
+//!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthTiles`])
 //!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches.
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
@@ -52,7 +52,7 @@ pub type F32s = wide::f32x8;
 #[cfg(not(target_feature = "avx512f"))]
 pub type I32s = wide::i32x8;
 
-use crate::hiz::MinDepthPyramid;
+use crate::hiz::{MinDepthTiles, SPAN};
 
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (20-25% faster
 /// than the 8-lane build for x86-64-v3 on this project's AVX-512 machine, on the nave,
@@ -92,19 +92,11 @@ fn lanes_of(v: [f32; LANES]) -> F32s {
     }
 }
 
-/// The widest pyramid tiles the skip reads, in pixels: runs of [`WINDOW`] samples at steps up
-/// to about 4.3 px (6 px along a diagonal). With coarser tiles a box of 2 x 2 tiles
-/// rarely lies behind the plane: on the dragon at step 12 (about 11 samples a pixel, so
-/// that few marches reach a skip test) the skip gained nothing measurable, and without
-/// it no pyramid is built.
-pub const MAX_SKIP_TILE_PX: f32 = 32.0;
-
-/// How many texels the box of [`WINDOW`] consecutive samples' texels spans at most along
-/// either axis, for a march at `step_px` whose unit direction has largest component
-/// `d_max`: the samples span `(WINDOW - 1) step d_max` pixels, and their texels at most
-/// two more.
-pub fn chunk_extent(step_px: f32, d_max: f32) -> f32 {
-    (WINDOW - 1) as f32 * step_px * d_max + 2.0
+/// The largest difference between the texel columns (or rows) of [`WINDOW`] consecutive
+/// samples of a march at `step_px`: their positions differ by at most
+/// `(WINDOW - 1) step_px` along an axis, and their floors by at most one more.
+pub fn window_span(step_px: f32) -> u32 {
+    ((WINDOW - 1) as f32 * step_px).ceil() as u32 + 1
 }
 
 /// The positions of sample `i` (a vector of exact sample indices) of marches from `s`
@@ -157,7 +149,7 @@ pub fn visibility_row(
     normals: &[Vec3],
     c: &SsroConstants,
     rays: &RayTable,
-    hiz: Option<&MinDepthPyramid>,
+    hiz: Option<&MinDepthTiles>,
     out: &mut [u8],
 ) {
     let w = c.width;
@@ -296,7 +288,7 @@ impl Starts {
 /// latency overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
 /// of 25 alternated runs: a small gain on this noisy machine).
 ///
-/// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the pyramid is given, the next
+/// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
 /// none of them can block, in any lane, those steps are not taken.
 #[inline]
@@ -304,7 +296,7 @@ fn march_group(
     x0: u32,
     y: u32,
     st: &Starts,
-    hiz: Option<&MinDepthPyramid>,
+    hiz: Option<&MinDepthTiles>,
     layers: DepthLayers,
     c: &SsroConstants,
     rays: &RayTable,
@@ -339,7 +331,7 @@ fn march_group(
         .map(|l| st.count[l])
         .max()
         .unwrap_or(0);
-    let window = hiz.and_then(|h| SkipWindow::new(st, c, h));
+    let window = hiz.and_then(|h| SkipWindow::new(st, h));
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
         -((st.march >> l & 1) as i32)
@@ -450,39 +442,30 @@ struct Fetched {
 }
 
 /// The empty-space test of every lane's next [`WINDOW`] samples at once: for each lane,
-/// whether none of samples `i..i + WINDOW` can block ([`SkipPlane::region_cannot_block`] over
-/// the pyramid tiles that hold their texels, the same arithmetic on the lanes), and
-/// whether the last of them that exists is outside the image (the march ends there).
+/// whether none of samples `i..i + WINDOW` can block ([`SkipPlane::region_cannot_block`]
+/// over the tiles that hold their texels, [`MinDepthTiles::min_over`], the same
+/// arithmetic on the lanes), and whether the last of them that exists is outside the
+/// image (the march ends there).
 struct SkipWindow<'a> {
-    /// The pyramid level whose tiles are at least as wide as any lane's box of [`WINDOW`]
-    /// samples' texels, so that a box spans at most 2 x 2 tiles, its storage and width in
-    /// tiles.
-    level: i32,
-    tiles: &'a [f32],
+    /// The tiles' size as a power of two, width and height in tiles, and values.
+    shift: i32,
     tiles_w: i32,
+    plane: i32,
+    tiles: &'a [f32],
 }
 
 impl<'a> SkipWindow<'a> {
-    /// `None` where a marching lane's box needs tiles wider than [`MAX_SKIP_TILE_PX`] or
-    /// has no [`SkipPlane`].
-    fn new(st: &Starts, c: &SsroConstants, h: &'a MinDepthPyramid) -> Option<Self> {
+    /// `None` where a marching lane has no [`SkipPlane`].
+    fn new(st: &Starts, t: &'a MinDepthTiles) -> Option<Self> {
         if st.march & !st.plane != 0 {
             return None;
         }
-        let (dx, dy) = (st.d[0].abs().to_array(), st.d[1].abs().to_array());
-        let extent = (0..LANES)
-            .filter(|l| st.march >> l & 1 != 0)
-            .map(|l| chunk_extent(c.step_px, dx[l].max(dy[l])))
-            .fold(0.0, f32::max);
-        if extent > MAX_SKIP_TILE_PX {
-            return None;
-        }
-        let level = h.level_for(extent);
-        let (tiles, tiles_w) = h.level(level);
+        let (shift, tiles_w, tiles_h, tiles) = t.layout();
         Some(SkipWindow {
-            level: level as i32,
-            tiles,
+            shift: shift as i32,
             tiles_w: tiles_w as i32,
+            plane: (tiles_w * tiles_h) as i32,
+            tiles,
         })
     }
 
@@ -513,21 +496,16 @@ impl<'a> SkipWindow<'a> {
         let (lx, ly) = (ax.min(bx).max(zero), ay.min(by).max(zero));
         let (hx, hy) = (ax.max(bx).min(wm), ay.max(by).min(hm));
         let nonempty = exist & lx.simd_le(hx) & ly.simd_le(hy);
-        let (lxi, lyi) = (
-            lx.fast_trunc_int() >> self.level,
-            ly.fast_trunc_int() >> self.level,
-        );
-        let (hxi, hyi) = (
-            hx.fast_trunc_int() >> self.level,
-            hy.fast_trunc_int() >> self.level,
-        );
-        let tw = I32s::splat(self.tiles_w);
-        let (r0, r1) = (lyi * tw, hyi * tw);
-        // Empty boxes read nothing and are masked below.
-        let at = |r: I32s, cc: I32s| gather::gather_masked(self.tiles, r + cc, nonempty);
-        let zmin = at(r0, lxi)
-            .min(at(r0, hxi))
-            .min(at(r1, lxi).min(at(r1, hxi)));
+        // Its tiles: the first, and how many more across and down (`MinDepthTiles::min_over`).
+        let tile = |v: F32s| v.fast_trunc_int() >> self.shift;
+        let (tx, ty) = (tile(lx), tile(ly));
+        let (a, b) = (tile(hx) - tx, tile(hy) - ty);
+        let span = I32s::splat(SPAN as i32);
+        let fits: F32s = wide::bytemuck::cast(a.simd_lt(span) & b.simd_lt(span));
+        let read = nonempty & fits;
+        let at = (a * span + b) * I32s::splat(self.plane) + ty * I32s::splat(self.tiles_w) + tx;
+        // Boxes that are empty or span too many tiles read nothing and do not pass.
+        let zmin = gather::gather_masked(self.tiles, at, read);
         // The box corner of the largest m.q, its pixel ray computed as the `RayTable`'s.
         let [mx, my, mz] = st.m;
         let (qx, qy) = pixel_rays(
@@ -537,7 +515,7 @@ impl<'a> SkipWindow<'a> {
         );
         let mq = mx * qx + my * qy - mz;
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
-        let pass = nonempty & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
+        let pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
         (pass.to_bitmask(), exist & !inside)
     }
 }

@@ -1,7 +1,5 @@
 //! The CPU passes: G-buffer, SSRO, composite and the ray-traced reference.
 
-use std::f32::consts::FRAC_1_SQRT_2;
-
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -11,7 +9,7 @@ use ssro_core::shading::shade_surface;
 use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
-use crate::hiz::MinDepthPyramid;
+use crate::hiz::MinDepthTiles;
 use crate::lanes::visibility_row;
 use crate::SceneBvh;
 
@@ -96,16 +94,16 @@ pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap
 }
 
 /// The CPU SSRO pass with its per-frame storage kept between frames: the pixel-ray
-/// tables and the min-depth pyramid that lets the march skip empty space. After the
+/// tables and the min-depth tiles that let the march skip empty space. After the
 /// first frame of a size, [`CpuSsro::run`] allocates nothing.
 ///
-/// The results are those of [`ssro::visibility_with`] bit for bit: the pyramid only
+/// The results are those of [`ssro::visibility_with`] bit for bit: the tiles only
 /// skips samples that provably cannot block ([`ssro::SkipPlane`]).
 #[derive(Clone, Debug, Default)]
 pub struct CpuSsro {
     rays: Option<(ssro_core::Projection, ssro::RayTable)>,
-    hiz: MinDepthPyramid,
-    /// Skip empty space with the pyramid (on by default; off measures the plain march).
+    hiz: MinDepthTiles,
+    /// Skip empty space with the tiles (on by default; off measures the plain march).
     pub skip_empty: bool,
 }
 
@@ -146,15 +144,15 @@ impl CpuSsro {
             self.rays = Some((proj, ssro::RayTable::new(&proj)));
         }
         let rays = &self.rays.as_ref().expect("just set").1;
-        // The skip reads pyramid tiles as wide as a window of samples (`lanes::WINDOW`);
-        // with steps so long that even a diagonal window needs wider tiles than it reads,
-        // none is built.
-        let diagonal = crate::lanes::chunk_extent(constants.step_px, FRAC_1_SQRT_2);
-        let hiz = if self.skip_empty && diagonal <= crate::lanes::MAX_SKIP_TILE_PX {
-            self.hiz.build(&g.depth, g.width, g.height);
-            Some(&self.hiz)
-        } else {
-            None
+        // The skip bounds a window of samples (`lanes::WINDOW`) by the tiles that hold
+        // it; for steps so long that no tiles hold it, none are built.
+        let shift = MinDepthTiles::shift_for(crate::lanes::window_span(constants.step_px));
+        let hiz = match shift {
+            Some(shift) if self.skip_empty => {
+                self.hiz.build(&g.depth, g.width, g.height, shift);
+                Some(&self.hiz)
+            }
+            _ => None,
         };
         let layers = ssro::DepthLayers::of(g);
         let w = g.width as usize;

@@ -1,7 +1,7 @@
 //! The CPU pass's fast march (8 or 16 lanes, batched set-up, empty-space skipping) against
 //! the core's scalar march: the same verdict at every pixel, bit for bit, whatever the
 //! parameters; and the pieces it rests on: the skip plane and depth bound hold every
-//! blocking sample, the pyramid's minimum is never above the true one, storage is reused.
+//! blocking sample, the tiles' minimum is never above the true one, storage is reused.
 
 use glam::Vec3;
 use ssro_core::builtin;
@@ -10,7 +10,7 @@ use ssro_core::ssro::{
     SKIP_SIN,
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
-use ssro_cpu::hiz::MinDepthPyramid;
+use ssro_cpu::hiz::{MinDepthTiles, MIN_SHIFT, SPAN};
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
 /// The core's scalar march over every pixel: the definition.
@@ -259,7 +259,7 @@ fn the_depth_bound_holds_samples_straight_behind_the_pixel_at_the_radius() {
 }
 
 #[test]
-fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
+fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     let (w, h) = (61u32, 37u32);
     let mut rng = Rng(9);
     let depth: Vec<f32> = (0..w * h)
@@ -271,51 +271,74 @@ fn the_pyramid_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
             }
         })
         .collect();
-    let mut pyr = MinDepthPyramid::new();
-    pyr.build(&depth, w, h);
-    let mut tight = 0;
-    for _ in 0..5_000 {
-        let (a, b) = (
-            (rng.next() * w as f32) as u32,
-            (rng.next() * w as f32) as u32,
-        );
-        let (c, d) = (
-            (rng.next() * h as f32) as u32,
-            (rng.next() * h as f32) as u32,
-        );
-        let (x0, x1, y0, y1) = (a.min(b), a.max(b), c.min(d), c.max(d));
-        let depth = &depth;
-        let truth = (y0..=y1)
+    let depth = &depth;
+    let truth = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        (y0..=y1)
             .flat_map(|y| (x0..=x1).map(move |x| depth[(y * w + x) as usize]))
             .filter(|&z| z > ssro::NO_SURFACE)
-            .fold(f32::MAX, f32::min);
-        let extent = (x1 - x0).max(y1 - y0) + 1;
-        let got = pyr.min_over(pyr.level_for(extent as f32), x0, y0, x1, y1);
+            .fold(f32::MAX, f32::min)
+    };
+    let mut tiles = MinDepthTiles::new();
+    for shift in [MIN_SHIFT, MIN_SHIFT + 1] {
+        tiles.build(depth, w, h, shift);
+        let t = 1u32 << shift;
+        let (mut tight, mut bounded, mut wide) = (0, 0, 0);
+        for _ in 0..5_000 {
+            let mut draw = |n: u32| {
+                let mut at = || ((rng.next() * n as f32) as u32).min(n - 1);
+                let (a, b) = (at(), at());
+                (a.min(b), a.max(b))
+            };
+            let ((x0, x1), (y0, y1)) = (draw(w), draw(h));
+            let want = truth(x0, y0, x1, y1);
+            match tiles.min_over(x0, y0, x1, y1) {
+                Some(got) => {
+                    assert!(
+                        got <= want,
+                        "shift {shift}, rect {x0}..={x1} x {y0}..={y1}: {got} > {want}"
+                    );
+                    bounded += 1;
+                    tight += (got == want) as u32;
+                }
+                None => {
+                    // Only boxes over more than SPAN tiles along an axis are refused.
+                    let span = |a: u32, b: u32| (b >> shift) - (a >> shift) + 1;
+                    assert!(span(x0, x1).max(span(y0, y1)) > SPAN, "{x0} {x1} {y0} {y1}");
+                    wide += 1;
+                }
+            }
+        }
+        // A bound that is never attained would pass the test above trivially.
+        assert!(tight > 500, "shift {shift}: tight {tight} of {bounded}");
+        assert!(wide > 0 || SPAN * t >= w, "shift {shift}: no box too wide");
+        // On a whole run of tiles it is exact.
+        for (a, b) in [(1, 1), (2, 1), (1, 3), (SPAN, SPAN)] {
+            let (x1, y1) = ((a * t - 1).min(w - 1), (b * t - 1).min(h - 1));
+            assert_eq!(
+                tiles.min_over(0, 0, x1, y1),
+                Some(truth(0, 0, x1, y1)),
+                "shift {shift}, {a} x {b} tiles"
+            );
+        }
+    }
+    // Boxes whose texels a window of samples spans lie in at most SPAN x SPAN tiles of
+    // the size chosen for their step, wherever they start, and not in half as wide ones.
+    let most_tiles = |span: u32, shift: u32| {
+        (0..1u32 << shift)
+            .map(|x| ((x + span) >> shift) - (x >> shift) + 1)
+            .max()
+            .unwrap()
+    };
+    for step in [1.0f32, 2.5, 4.0, 7.3, 12.0, 40.0] {
+        let span = ssro_cpu::lanes::window_span(step);
+        let shift = MinDepthTiles::shift_for(span).unwrap();
+        assert!(most_tiles(span, shift) <= SPAN, "step {step}: span {span}");
         assert!(
-            got <= truth,
-            "rect {x0}..={x1} x {y0}..={y1}: {got} > {truth}"
-        );
-        tight += (got == truth) as u32;
-    }
-    // A bound that is never attained would pass the test above trivially.
-    assert!(tight > 500, "the bound is rarely tight: {tight} of 5000");
-    // On one whole tile of a level it is exact.
-    for level in 1..6u32 {
-        let t = 1u32 << level;
-        let (x0, y0) = (t, 0);
-        let (x1, y1) = ((2 * t - 1).min(w - 1), (t - 1).min(h - 1));
-        let truth = (y0..=y1)
-            .flat_map(|y| (x0..=x1).map(move |x| (x, y)))
-            .map(|(x, y)| depth[(y * w + x) as usize])
-            .filter(|&z| z > ssro::NO_SURFACE)
-            .fold(f32::MAX, f32::min);
-        assert_eq!(pyr.level_for((x1 - x0 + 1) as f32), level as usize);
-        assert_eq!(
-            pyr.min_over(level as usize, x0, y0, x1, y1),
-            truth,
-            "level {level}"
+            shift == MIN_SHIFT || most_tiles(span, shift - 1) > SPAN,
+            "step {step}"
         );
     }
+    assert_eq!(MinDepthTiles::shift_for(10_000), None);
     // The same size again: the pass keeps its storage.
     let b = builtin::scene("boxes").unwrap();
     let cam = b.scene.default_camera(96, 64).unwrap();
