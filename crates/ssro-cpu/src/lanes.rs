@@ -168,6 +168,12 @@ pub fn visibility_row(
     while x0 < w as usize {
         let n = (w as usize - x0).min(LANES);
         let px = x0..x0 + n;
+        if depth[px.clone()].iter().all(|&z| !(z > ssro::NO_SURFACE)) {
+            // Background only (30% of the dragon's groups): no set-up to make.
+            out[px].fill(Visibility::NoSurface.code());
+            x0 += n;
+            continue;
+        }
         let starts = Starts::of(
             x0 as u32,
             y,
@@ -175,6 +181,7 @@ pub fn visibility_row(
             &normals[px.clone()],
             c,
             rays,
+            hiz.is_some(),
         );
         let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays);
         for (o, v) in out[px].iter_mut().zip(v) {
@@ -207,7 +214,8 @@ impl Starts {
     /// The set-up of the `depth.len()` (at most [`LANES`]) pixels from `x0` of row `y`, whose
     /// depths and normals these are: on the lanes ([`march_starts`]) for a whole group;
     /// for the row's last few one by one, by the scalar [`march_start`] and
-    /// [`cone_half_space`], and the lanes past them do not march.
+    /// [`cone_half_space`], and the lanes past them do not march. Without `planes` (no
+    /// skip) no lane has a [`SkipPlane`].
     #[inline]
     fn of(
         x0: u32,
@@ -216,9 +224,14 @@ impl Starts {
         normals: &[Vec3],
         c: &SsroConstants,
         rays: &RayTable,
+        planes: bool,
     ) -> Self {
         if depth.len() == LANES {
-            return march_starts(x0, y, depth, normals, c, rays);
+            return if planes {
+                march_starts::<true>(x0, y, depth, normals, c, rays)
+            } else {
+                march_starts::<false>(x0, y, depth, normals, c, rays)
+            };
         }
         let mut f = [[0.0f32; LANES]; 15];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
@@ -234,7 +247,8 @@ impl Starts {
                     for (k, v) in v.into_iter().chain(v2).enumerate() {
                         f[k][l] = v;
                     }
-                    if let Some(sp) = cone_half_space(m.p, m.n, m.cos_t, c.radius) {
+                    let sp = planes.then(|| cone_half_space(m.p, m.n, m.cos_t, c.radius));
+                    if let Some(sp) = sp.flatten() {
                         plane |= 1 << l;
                         let v = [sp.m.x, sp.m.y, sp.m.z, sp.limit, sp.far];
                         for (k, v) in v.into_iter().enumerate() {
@@ -520,11 +534,15 @@ impl<'a> SkipWindow<'a> {
     }
 }
 
-/// [`march_start`] and [`cone_half_space`] of the pixels `x0..x0 + LANES` of row `y`
-/// at once: every operation of the scalar functions, in their order, on the lanes
-/// (a test holds them equal bit for bit). `depth` and `normals` are those pixels'.
+/// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the pixels
+/// `x0..x0 + LANES` of row `y` at once: every operation of the scalar functions, in
+/// their order, on the lanes (a test holds them equal bit for bit), but for those whose
+/// result is known exactly (below). `depth` and `normals` are those pixels'.
+///
+/// Of its 27 divisions and square roots, 5 are the plane's: without the skip
+/// (`skip_empty` off, or steps too long for the tiles) they are not made.
 #[inline]
-fn march_starts(
+fn march_starts<const PLANES: bool>(
     x0: u32,
     y: u32,
     depth: &[f32],
@@ -578,12 +596,15 @@ fn march_starts(
     let cos_delta = (one - sin_delta * sin_delta).sqrt();
     let cos_lim = cos_delta * splat(c.cos_margin) - sin_delta * splat(c.sin_margin);
     unbounded |= !cos_lim.simd_gt(zero);
-    let (x0x, x0y, x0z) = (px / zz, py / zz, pz / zz);
+    // `x0 = p / -p.z`, whose z is `-z / z = -1` exactly, so that its terms below are
+    // `1`, `-0` and `+0`: adding `-0` changes no value, nor adding `+0` to a sum of
+    // squares (never `-0`).
+    let (x0x, x0y) = (px / zz, py / zz);
     let ex = two * dx * splat(c.tx) / splat(c.width as f32);
     let ey = splat(-2.0) * dy * splat(c.ty) / splat(c.height as f32);
-    let a = x0x * x0x + x0y * x0y + x0z * x0z;
-    let b = x0x * ex + x0y * ey + x0z * zero;
-    let ee = ex * ex + ey * ey + zero * zero;
+    let a = x0x * x0x + x0y * x0y + one;
+    let b = x0x * ex + x0y * ey;
+    let ee = ex * ex + ey * ey;
     let s2 = one - cos_lim * cos_lim;
     let qa = b * b - cos_lim * cos_lim * a * ee;
     unbounded |= !qa.simd_lt(zero);
@@ -592,6 +613,43 @@ fn march_starts(
     let t_max = (-qb - max0(qb * qb - splat(4.0) * qa * qc).sqrt()) / (two * qa);
     let n = (t_max / splat(c.step_px) - j).floor() + two;
     unbounded |= !n.simd_lt(splat(c.max_samples as f32));
+    let count = max0(n).fast_trunc_int().to_array();
+    let count = std::array::from_fn(|l| {
+        if unbounded.to_bitmask() >> l & 1 != 0 {
+            c.max_samples
+        } else {
+            count[l] as u32
+        }
+    });
+    let surface = surface.to_bitmask();
+    let occluded = occluded.to_bitmask();
+    let settled = (within_bias | no_dir).to_bitmask();
+    let mut st = Starts {
+        p: [px, py, pz],
+        n: [nx, ny, nz],
+        cos_t,
+        d: [dx, dy],
+        j,
+        count,
+        march: surface & !occluded & !settled,
+        verdict: std::array::from_fn(|l| {
+            let bit = |mask: u32| mask >> l & 1 != 0;
+            if !bit(surface) {
+                Visibility::NoSurface
+            } else if bit(occluded) {
+                Visibility::Occluded
+            } else {
+                Visibility::Visible
+            }
+        }),
+        m: [zero; 3],
+        limit: zero,
+        far: zero,
+        plane: 0,
+    };
+    if !PLANES {
+        return st;
+    }
     // cone_half_space
     let tx = nx * cos_a - vx;
     let ty = ny * cos_a - vy;
@@ -611,41 +669,9 @@ fn march_starts(
     );
     let limit = (mx * px + my * py + mz * pz) - splat(1e-4) * len;
     let far = (zz + splat(c.radius)) * splat(1.0 + ssro::SKIP_FAR_MARGIN);
-
-    let count = max0(n).fast_trunc_int().to_array();
-    let count = std::array::from_fn(|l| {
-        if unbounded.to_bitmask() >> l & 1 != 0 {
-            c.max_samples
-        } else {
-            count[l] as u32
-        }
-    });
-    let surface = surface.to_bitmask();
-    let occluded = occluded.to_bitmask();
-    let settled = (within_bias | no_dir).to_bitmask();
-    Starts {
-        p: [px, py, pz],
-        n: [nx, ny, nz],
-        cos_t,
-        d: [dx, dy],
-        j,
-        count,
-        march: surface & !occluded & !settled,
-        verdict: std::array::from_fn(|l| {
-            let bit = |mask: u32| mask >> l & 1 != 0;
-            if !bit(surface) {
-                Visibility::NoSurface
-            } else if bit(occluded) {
-                Visibility::Occluded
-            } else {
-                Visibility::Visible
-            }
-        }),
-        m: [mx, my, mz],
-        limit,
-        far,
-        plane: !no_plane.to_bitmask() & ((1 << LANES) - 1),
-    }
+    (st.m, st.limit, st.far) = ([mx, my, mz], limit, far);
+    st.plane = !no_plane.to_bitmask() & ((1 << LANES) - 1);
+    st
 }
 
 /// [`LANES`] reads from a slice at once.
