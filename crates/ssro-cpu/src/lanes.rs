@@ -539,7 +539,7 @@ impl<'a> SkipWindow<'a> {
 /// their order, on the lanes (a test holds them equal bit for bit), but for those whose
 /// result is known exactly (below). `depth` and `normals` are those pixels'.
 ///
-/// Of its 27 divisions and square roots, 5 are the plane's: without the skip
+/// Of its 25 divisions and square roots, 5 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
 #[inline]
 fn march_starts<const PLANES: bool>(

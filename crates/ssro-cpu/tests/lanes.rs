@@ -11,6 +11,7 @@ use ssro_core::ssro::{
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
 use ssro_cpu::hiz::{MinDepthTiles, MIN_SHIFT, SPAN};
+use ssro_cpu::lanes::LANES;
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
 /// The core's scalar march over every pixel: the definition.
@@ -106,12 +107,19 @@ fn variants(radius: f32) -> Vec<(&'static str, SsroParams)> {
 fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
     // A width that is not a multiple of 8 or 16 lanes, so the row tails run too.
     let (w, h) = (203, 157);
-    let mut checked = 0;
+    let (mut checked, mut background) = (0, 0);
     for name in builtin::SCENES {
         let b = builtin::scene(name).unwrap();
         let cam = b.scene.default_camera(w, h).unwrap();
         let bvh = SceneBvh::build(&b.scene).unwrap();
         let g = render_gbuffer_layers(&bvh, &cam, true, None).unwrap();
+        // Groups of lanes with no surface at all take their own path.
+        background += g
+            .depth
+            .chunks(w as usize)
+            .flat_map(|row| row.chunks_exact(LANES))
+            .filter(|grp| grp.iter().all(|&z| z == ssro::NO_SURFACE))
+            .count();
         for (what, params) in variants(b.radius) {
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
             let expected = scalar(&g, &c);
@@ -140,6 +148,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
         }
     }
     assert_eq!(checked, 3 * 10 * 2);
+    assert!(background > 0, "no group of background pixels");
 }
 
 #[test]
