@@ -1,8 +1,10 @@
 // common.wgsl: the conventions and per-pixel functions of ssro, mirroring
 // crates/ssro-core/src/{ssro,envmap,shading}.rs function for function, name for name.
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
-// (linear depth, NO_SURFACE where empty) and `fn load_depth2(x: u32, y: u32) -> f32` (the
-// second depth layer, read only when c.layer2 is set), which `visibility` reads.
+// (linear depth, NO_SURFACE where empty), `fn load_depth2(x: u32, y: u32) -> f32` (the
+// second depth layer, read only when c.layer2 is set) and
+// `fn skip_window(s, d, j, i, count, sp, c) -> u32` (SKIP_NONE in a pass without
+// min-depth tiles), which `visibility` calls.
 
 // Same fields, order and layout as ssro_core::params::SsroConstants (96 bytes).
 struct SsroConstants {
@@ -193,7 +195,27 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let s = vec2<f32>(f32(x) + 0.5, f32(y) + 0.5);
     let j = start_offset(x, y, c);
     let count = march_limit(p, d, j, c);
-    for (var i = 0u; i < count; i++) {
+    // ssro_cpu::lanes: every SKIP_WINDOW-th sample a pass with min-depth tiles may skip
+    // the next SKIP_WINDOW, which cannot block (the same results).
+    var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
+    if (c.edge == EDGE_VISIBLE) {
+        sp = cone_half_space(p, n, cos_t, c.radius);
+    }
+    var i = 0u;
+    loop {
+        if (i >= count) {
+            break;
+        }
+        if (sp.valid && i >= SKIP_WINDOW && i % SKIP_WINDOW == 0u) {
+            let k = skip_window(s, d, j, i, count, sp, c);
+            if (k == SKIP_LEAVES) {
+                break;
+            }
+            if (k == SKIP_TAKEN) {
+                i += SKIP_WINDOW - 1u;
+                continue;
+            }
+        }
         let q = s + (f32(i) + j) * c.step_px * d;
         let t = floor(q);
         let outside = t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h);
@@ -244,12 +266,73 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             }
             return VIS_OCCLUDED;
         }
+        continuing {
+            i++;
+        }
     }
     return VIS_VISIBLE;
 }
 
+const EDGE_VISIBLE: u32 = 0u;
 const EDGE_FADE: u32 = 1u;
 const EDGE_CLAMP: u32 = 2u;
+
+// ssro_core::ssro::SKIP_* and the results of skip_window.
+const SKIP_WINDOW: u32 = 8u;
+const SKIP_TILE_SPAN: u32 = 5u;
+const SKIP_SIN: f32 = 0.0019999987;
+const SKIP_COS: f32 = 0.999998;
+const SKIP_FAR_MARGIN: f32 = 1e-5;
+// Samples i..i + SKIP_WINDOW: tested; skipped; skipped, and the march leaves the image.
+const SKIP_NONE: u32 = 0u;
+const SKIP_TAKEN: u32 = 1u;
+const SKIP_LEAVES: u32 = 2u;
+
+// ssro_core::ssro::SkipPlane; `valid` false for None.
+struct SkipPlane {
+    m: vec3<f32>,
+    limit: f32,
+    far: f32,
+    valid: bool,
+}
+
+// ssro_core::ssro::cone_half_space
+fn cone_half_space(p: vec3<f32>, n: vec3<f32>, cos_t: f32, radius: f32) -> SkipPlane {
+    let none = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
+    let v = normalize(-p);
+    let t = dot(n, v) * n - v;
+    let tl = length(t);
+    if (!(tl > 1e-6)) {
+        return none;
+    }
+    let tu = t / tl;
+    let sin_t = sqrt(max(1.0 - cos_t * cos_t, 0.0));
+    let cos_w = cos_t * SKIP_COS - sin_t * SKIP_SIN;
+    let sin_w = sin_t * SKIP_COS + cos_t * SKIP_SIN;
+    if (!(cos_w > 0.01)) {
+        return none;
+    }
+    let m = sin_w * n - cos_w * tu;
+    return SkipPlane(m, dot(m, p) - 1e-4 * length(p), (-p.z + radius) * (1.0 + SKIP_FAR_MARGIN), true);
+}
+
+// ssro_core::ssro::SkipPlane::region_cannot_block
+fn region_cannot_block(sp: SkipPlane, zmin: f32, ux: vec2<f32>, vy: vec2<f32>) -> bool {
+    if (zmin == F32_MAX || zmin > sp.far) {
+        return true;
+    }
+    let m = sp.m;
+    var qx = ux.x;
+    if (m.x > 0.0) {
+        qx = ux.y;
+    }
+    var qy = vy.x;
+    if (m.y > 0.0) {
+        qy = vy.y;
+    }
+    let mq = m.x * qx + m.y * qy - m.z;
+    return mq <= 0.0 && zmin * mq < sp.limit;
+}
 
 fn reconstruct_virtual(t: vec2<f32>, z: f32, proj: Projection) -> vec3<f32> {
     let u = 2.0 * (t.x + 0.5) / f32(proj.width) - 1.0;

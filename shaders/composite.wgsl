@@ -39,6 +39,11 @@ fn load_depth2(x: u32, y: u32) -> f32 {
     return NO_SURFACE;
 }
 
+// As load_depth2: no min-depth tiles here.
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
+    return SKIP_NONE;
+}
+
 // EnvMap::texel: wrap in longitude, clamp in latitude.
 fn env_texel(x: i32, y: i32) -> vec3<f32> {
     let w = i32(u.env_width);

@@ -33,6 +33,20 @@ struct InputDecode {
 // The second depth layer (linear, 0 = none); a 1x1 stand-in when c.layer2 is 0.
 @group(0) @binding(5) var depth2_tex: texture_2d<f32>;
 
+// ssro_cpu::hiz::MinDepthTiles: for tiles of 2^shift texels and every run of a x b of
+// them (a, b in 1..=SKIP_TILE_SPAN) from tile (tx, ty), the nearest depth over the run
+// (F32_MAX where none has a surface), at ((a - 1) SKIP_TILE_SPAN + b - 1) plane
+// + ty tiles_w + tx. Built by tiles_base and tiles_runs before ssro_main reads them.
+struct SkipTiles {
+    // 0: no tiles, no skip.
+    enabled: u32,
+    shift: u32,
+    tiles_w: u32,
+    tiles_h: u32,
+}
+@group(0) @binding(6) var<storage, read_write> tiles: array<f32>;
+@group(0) @binding(7) var<uniform> skip: SkipTiles;
+
 // Linear depth from a hardware depth value; NO_SURFACE at the cleared far plane.
 fn linearize_depth(d: f32, dec: InputDecode) -> f32 {
     let n = dec.near;
@@ -86,4 +100,95 @@ fn ssro_main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let code = visibility(id.x, id.y, load_normal(id.x, id.y), c);
     textureStore(out_visibility, id.xy, vec4<f32>(f32(code) / 255.0, 0.0, 0.0, 1.0));
+}
+
+fn surface_or_max(z: f32) -> f32 {
+    if (z > NO_SURFACE) {
+        return z;
+    }
+    return F32_MAX;
+}
+
+// Plane (1, 1): each tile's own nearest depth.
+@compute @workgroup_size(8, 8)
+fn tiles_base(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= skip.tiles_w || id.y >= skip.tiles_h) {
+        return;
+    }
+    let t = 1u << skip.shift;
+    let x1 = min((id.x + 1u) * t, c.width);
+    let y1 = min((id.y + 1u) * t, c.height);
+    var m = F32_MAX;
+    for (var y = id.y * t; y < y1; y++) {
+        for (var x = id.x * t; x < x1; x++) {
+            m = min(m, surface_or_max(load_depth(x, y)));
+        }
+    }
+    tiles[id.y * skip.tiles_w + id.x] = m;
+}
+
+// The other planes, from plane (1, 1); runs that would leave the image are clamped to
+// it (no box in the image reads them), as on the CPU.
+@compute @workgroup_size(8, 8)
+fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
+    let tw = skip.tiles_w;
+    let th = skip.tiles_h;
+    if (id.x >= tw || id.y >= th) {
+        return;
+    }
+    let plane = tw * th;
+    var acc = array<f32, SKIP_TILE_SPAN>(F32_MAX, F32_MAX, F32_MAX, F32_MAX, F32_MAX);
+    for (var b = 0u; b < SKIP_TILE_SPAN; b++) {
+        let row = min(id.y + b, th - 1u);
+        var run = F32_MAX;
+        for (var a = 0u; a < SKIP_TILE_SPAN; a++) {
+            run = min(run, tiles[row * tw + min(id.x + a, tw - 1u)]);
+            acc[a] = min(acc[a], run);
+            if (a > 0u || b > 0u) {
+                tiles[(a * SKIP_TILE_SPAN + b) * plane + id.y * tw + id.x] = acc[a];
+            }
+        }
+    }
+}
+
+// ssro_cpu::lanes::SkipWindow::test for one march: whether none of samples
+// i..i + SKIP_WINDOW (those below count) can block, by the tiles that hold their texels'
+// box, widened by a texel on every side (a compiler may fuse the march's and this
+// position's multiply-adds differently), and whether the last of them is outside the
+// image.
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
+    if (skip.enabled == 0u) {
+        return SKIP_NONE;
+    }
+    let first = f32(i);
+    let last = min(first + f32(SKIP_WINDOW - 1u), f32(count) - 1.0);
+    let a = floor(s + (first + j) * c.step_px * d);
+    let b = floor(s + (last + j) * c.step_px * d);
+    let size = vec2<f32>(f32(c.width), f32(c.height));
+    let lo = max(min(a, b) - 1.0, vec2<f32>(0.0));
+    let hi = min(max(a, b) + 1.0, size - 1.0);
+    if (!(lo.x <= hi.x && lo.y <= hi.y)) {
+        return SKIP_NONE;
+    }
+    let lt = vec2<u32>(lo) >> vec2<u32>(skip.shift);
+    let span = (vec2<u32>(hi) >> vec2<u32>(skip.shift)) - lt;
+    if (span.x >= SKIP_TILE_SPAN || span.y >= SKIP_TILE_SPAN) {
+        return SKIP_NONE;
+    }
+    let plane = skip.tiles_w * skip.tiles_h;
+    let zmin = tiles[(span.x * SKIP_TILE_SPAN + span.y) * plane + lt.y * skip.tiles_w + lt.x];
+    let proj = constants_projection(c);
+    // Low and high pixel rays over the box: v falls as the row grows.
+    let low = pixel_center_ndc(u32(lo.x), u32(hi.y), proj);
+    let high = pixel_center_ndc(u32(hi.x), u32(lo.y), proj);
+    let ux = vec2<f32>(low.x * proj.tx, high.x * proj.tx);
+    let vy = vec2<f32>(low.y * proj.ty, high.y * proj.ty);
+    if (!region_cannot_block(sp, zmin, ux, vy)) {
+        return SKIP_NONE;
+    }
+    let inside = b.x >= 0.0 && b.y >= 0.0 && b.x < size.x && b.y < size.y;
+    if (!inside) {
+        return SKIP_LEAVES;
+    }
+    return SKIP_TAKEN;
 }

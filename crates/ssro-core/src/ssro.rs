@@ -505,6 +505,50 @@ pub const SKIP_COS: f32 = 0.999_998;
 /// skip never drops a sample within the radius.
 pub const SKIP_FAR_MARGIN: f32 = 1e-5;
 
+/// Consecutive samples of a march that one empty-space test covers, in the CPU's lanes
+/// and in the GPU pass: every `SKIP_WINDOW`th sample from the `SKIP_WINDOW`th on, the
+/// next `SKIP_WINDOW` are skipped when [`SkipPlane::region_cannot_block`] holds over the
+/// min-depth tiles that hold their texels. Windows of 4 or 16 were slower on the CPU.
+pub const SKIP_WINDOW: u32 = 8;
+
+/// The most min-depth tiles, along either axis, of a box that one read bounds: the
+/// tiles hold the nearest depth over every run of up to `SKIP_TILE_SPAN` x
+/// `SKIP_TILE_SPAN` tiles.
+pub const SKIP_TILE_SPAN: u32 = 5;
+
+/// The smallest min-depth tiles, as a power of two (8 px). With [`SKIP_TILE_SPAN`] 5 they
+/// hold the windows of steps up to 4 px; finer tiles with a span of 9, so that they hold
+/// those too, were no faster on the CPU for the nave and cathedral (81 planes to build,
+/// 26 MB at 1280x1024).
+pub const SKIP_MIN_SHIFT: u32 = 3;
+
+/// The largest min-depth tiles, as a power of two (256 px), for steps up to about 146 px.
+pub const SKIP_MAX_SHIFT: u32 = 8;
+
+/// The largest difference between the texel columns (or rows) of [`SKIP_WINDOW`]
+/// consecutive samples of a march at `step_px`: their positions differ by at most
+/// `(SKIP_WINDOW - 1) step_px` along an axis, and their floors by at most one more.
+pub fn skip_window_span(step_px: f32) -> u32 {
+    ((SKIP_WINDOW - 1) as f32 * step_px).ceil() as u32 + 1
+}
+
+/// The min-depth tile size as a power of two, from [`SKIP_MIN_SHIFT`] to
+/// [`SKIP_MAX_SHIFT`], for boxes whose texel columns and rows differ by at most `span`:
+/// the finest at which such a box lies in at most [`SKIP_TILE_SPAN`] tiles along either
+/// axis, wherever it starts. `None` where that needs tiles wider than
+/// `2^SKIP_MAX_SHIFT`.
+pub fn skip_tile_shift(span: u32) -> Option<u32> {
+    // A box of columns `x..=x + span` covers `(x mod t + span) / t + 1` tiles of
+    // width `t`, at most `SKIP_TILE_SPAN` wherever it starts when
+    // `span <= (SKIP_TILE_SPAN - 1) t`.
+    let t = span.div_ceil(SKIP_TILE_SPAN - 1).max(1);
+    let shift = t
+        .checked_next_power_of_two()?
+        .trailing_zeros()
+        .max(SKIP_MIN_SHIFT);
+    (shift <= SKIP_MAX_SHIFT).then_some(shift)
+}
+
 /// A half-space that holds every sample the blocked test of one pixel can block, and a
 /// depth beyond which none can, for skipping empty space; see [`cone_half_space`].
 #[derive(Clone, Copy, Debug, PartialEq)]

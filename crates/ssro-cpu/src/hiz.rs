@@ -8,20 +8,22 @@
 //! 74% of the skip tests (all 16 lanes at once) passed this way, against 64% with the
 //! pyramid this replaced and 80% for the true minimum over each box. The group steps fell
 //! from 3.07M to 2.33M a frame, and the test is one gather instead of four.
+//!
+//! The GPU pass builds the same tiles (`tiles_base` and `tiles_runs` in
+//! `shaders/ssro.wgsl`) and reads them in `skip_window`.
 
 use rayon::prelude::*;
-use ssro_core::ssro::NO_SURFACE;
+use ssro_core::ssro::{self, NO_SURFACE};
 
-/// The most tiles, along either axis, of a box that [`MinDepthTiles::min_over`] bounds.
-pub const SPAN: u32 = 5;
+/// The most tiles, along either axis, of a box that [`MinDepthTiles::min_over`] bounds
+/// ([`ssro::SKIP_TILE_SPAN`]).
+pub const SPAN: u32 = ssro::SKIP_TILE_SPAN;
 
-/// The smallest tiles, as a power of two (8 px). With [`SPAN`] 5 they hold the windows
-/// of steps up to 4 px; finer tiles with a [`SPAN`] of 9, so that they hold those too,
-/// were slower on the nave and cathedral (81 planes to build, 26 MB at 1280x1024).
-pub const MIN_SHIFT: u32 = 3;
+/// The smallest tiles, as a power of two ([`ssro::SKIP_MIN_SHIFT`]).
+pub const MIN_SHIFT: u32 = ssro::SKIP_MIN_SHIFT;
 
-/// The largest tiles, as a power of two (256 px), for steps up to about 146 px.
-pub const MAX_SHIFT: u32 = 8;
+/// The largest tiles, as a power of two ([`ssro::SKIP_MAX_SHIFT`]).
+pub const MAX_SHIFT: u32 = ssro::SKIP_MAX_SHIFT;
 
 /// For tiles of `2^shift` texels and every run of `a x b` of them (`a, b` in `1..=SPAN`)
 /// that starts at tile `(tx, ty)`: the nearest surface depth over those texels, or
@@ -52,19 +54,10 @@ impl MinDepthTiles {
         Self::default()
     }
 
-    /// The tile size as a power of two, from [`MIN_SHIFT`] to [`MAX_SHIFT`], for boxes
-    /// whose texel columns and rows differ by at most `span` (largest minus smallest): the
-    /// finest at which such a box lies in at most [`SPAN`] x [`SPAN`] tiles. `None` where
-    /// that needs tiles wider than `2^MAX_SHIFT`.
+    /// The tile size as a power of two for boxes whose texel columns and rows differ by
+    /// at most `span`: [`ssro::skip_tile_shift`].
     pub fn shift_for(span: u32) -> Option<u32> {
-        // A box of columns `x..=x + span` covers `(x mod t + span) / t + 1` tiles of
-        // width `t`, at most `SPAN` wherever it starts when `span <= (SPAN - 1) t`.
-        let t = span.div_ceil(SPAN - 1).max(1);
-        let shift = t
-            .checked_next_power_of_two()?
-            .trailing_zeros()
-            .max(MIN_SHIFT);
-        (shift <= MAX_SHIFT).then_some(shift)
+        ssro::skip_tile_shift(span)
     }
 
     /// Fills the tiles of `2^shift` texels (`shift` at most [`MAX_SHIFT`]) from a

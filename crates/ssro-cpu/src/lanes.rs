@@ -63,8 +63,9 @@ pub const LANES: usize = 16;
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
-/// Consecutive samples of each lane that one empty-space test covers (`SkipWindow`).
-pub const WINDOW: u32 = 8;
+/// Consecutive samples of each lane that one empty-space test covers (`SkipWindow`,
+/// [`ssro::SKIP_WINDOW`]).
+pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
 /// inserted in registers: when this was written, going through memory (`F32s::new` of an
@@ -93,10 +94,9 @@ fn lanes_of(v: [f32; LANES]) -> F32s {
 }
 
 /// The largest difference between the texel columns (or rows) of [`WINDOW`] consecutive
-/// samples of a march at `step_px`: their positions differ by at most
-/// `(WINDOW - 1) step_px` along an axis, and their floors by at most one more.
+/// samples of a march at `step_px`: [`ssro::skip_window_span`].
 pub fn window_span(step_px: f32) -> u32 {
-    ((WINDOW - 1) as f32 * step_px).ceil() as u32 + 1
+    ssro::skip_window_span(step_px)
 }
 
 /// The positions of sample `i` (a vector of exact sample indices) of marches from `s`

@@ -28,6 +28,23 @@ pub(crate) fn storage(binding: u32, visibility: wgpu::ShaderStages) -> wgpu::Bin
     }
 }
 
+/// A read-write storage buffer.
+pub(crate) fn storage_rw(
+    binding: u32,
+    visibility: wgpu::ShaderStages,
+) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: false },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 /// A 2D texture read with `textureLoad`; unfilterable float unless said otherwise (depth
 /// formats bind as unfilterable float too).
 pub(crate) fn texture(

@@ -9,7 +9,8 @@
 //! - [`SsroPass`] (`ssro.wgsl`): the SSRO compute pass. Made once from **your**
 //!   `wgpu::Device`, it records into **your** `CommandEncoder`, reading your depth
 //!   (linear, or a hardware `Depth32Float` buffer) and normals (view or world space) and
-//!   writing visibility into a texture you own. See [`SsroPass::record`].
+//!   writing visibility into a texture you own. See [`SsroPass::record`]. It skips empty
+//!   space with min-depth tiles, as the CPU pass does, with the same results.
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
 //!
 //! [`GpuContext`] makes a headless device on any adapter (honouring `WGPU_BACKEND` and

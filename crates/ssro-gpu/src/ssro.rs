@@ -129,12 +129,35 @@ pub struct SsroInputs<'a> {
     pub depth2: Option<&'a wgpu::TextureView>,
 }
 
+/// GPU twin of `struct SkipTiles` in `shaders/ssro.wgsl`: the min-depth tiles' layout.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+struct SkipTiles {
+    enabled: u32,
+    shift: u32,
+    tiles_w: u32,
+    tiles_h: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<SkipTiles>() == 16);
+
 /// The SSRO compute pipeline, made once per device and reused for every frame and size.
+///
+/// Like the CPU pass, it skips runs of samples that cannot block: two small dispatches
+/// before the march build min-depth tiles (as `ssro_cpu::hiz::MinDepthTiles`) into a
+/// buffer the pass keeps, and every `ssro::SKIP_WINDOW`th sample a march reads one of
+/// them. The results are the same; `skip_empty = false` marches every sample.
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
+    tiles_base: wgpu::ComputePipeline,
+    tiles_runs: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
     /// Bound as the second layer when there is none (never read then).
     no_layer2: wgpu::TextureView,
+    /// The tiles, grown to the largest frame so far.
+    tiles: std::sync::Mutex<Option<wgpu::Buffer>>,
+    /// Skip empty space with min-depth tiles (on by default).
+    pub skip_empty: bool,
 }
 
 /// The storage format of the visibility output.
@@ -145,13 +168,12 @@ impl SsroPass {
     pub fn new(device: &wgpu::Device) -> Result<Self> {
         let module = crate::shaders::create(device, "ssro")?;
         scoped(device, "ssro pipeline", || {
-            use crate::layout::{compute_pipeline, float_texture, storage_texture, uniform};
+            use crate::layout::{float_texture, layouts, storage_rw, storage_texture, uniform};
             let stage = wgpu::ShaderStages::COMPUTE;
-            let (pipeline, layout) = compute_pipeline(
+            // One layout for the three entry points, so that one bind group serves them.
+            let (layout, pipeline_layout) = layouts(
                 device,
                 "ssro",
-                &module,
-                "ssro_main",
                 &[
                     uniform(0, stage),
                     uniform(1, stage),
@@ -159,8 +181,20 @@ impl SsroPass {
                     float_texture(3),
                     storage_texture(4, VISIBILITY_FORMAT),
                     float_texture(5),
+                    storage_rw(6, stage),
+                    uniform(7, stage),
                 ],
             );
+            let make = |entry: &str| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: Some(&pipeline_layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
             let no_layer2 = device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some("no second layer"),
@@ -178,9 +212,13 @@ impl SsroPass {
                 })
                 .create_view(&Default::default());
             SsroPass {
-                pipeline,
+                pipeline: make("ssro_main"),
+                tiles_base: make("tiles_base"),
+                tiles_runs: make("tiles_runs"),
                 layout,
                 no_layer2,
+                tiles: std::sync::Mutex::new(None),
+                skip_empty: true,
             }
         })
     }
@@ -217,7 +255,47 @@ impl SsroPass {
             );
         }
         let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
+        // The tiles for this step, where the march can skip (as the CPU pass decides).
+        let shift =
+            ssro_core::ssro::skip_tile_shift(ssro_core::ssro::skip_window_span(constants.step_px))
+                .filter(|_| self.skip_empty && constants.edge == ssro_core::ssro::EDGE_VISIBLE);
+        let span = ssro_core::ssro::SKIP_TILE_SPAN as u64;
+        let mut skip = match shift {
+            Some(shift) => SkipTiles {
+                enabled: 1,
+                shift,
+                tiles_w: constants.width.div_ceil(1 << shift),
+                tiles_h: constants.height.div_ceil(1 << shift),
+            },
+            None => SkipTiles::zeroed(),
+        };
+        let mut floats = skip.tiles_w as u64 * skip.tiles_h as u64 * span * span;
+        if floats * 4 > device.limits().max_storage_buffer_binding_size {
+            // Tiles too large for one binding (images of some 10k x 10k and more): no skip.
+            (skip, floats) = (SkipTiles::zeroed(), 0);
+        }
+        let floats = floats.max(1);
+        let tiles = {
+            // A panic elsewhere cannot leave the cached buffer half made.
+            let mut cached = self.tiles.lock().unwrap_or_else(|e| e.into_inner());
+            if cached.as_ref().is_none_or(|b| b.size() < floats * 4) {
+                *cached = Some(scoped(device, "ssro tiles", || {
+                    device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some("ssro min-depth tiles"),
+                        size: floats * 4,
+                        usage: wgpu::BufferUsages::STORAGE,
+                        mapped_at_creation: false,
+                    })
+                })?);
+            }
+            cached.clone().expect("just made")
+        };
         let bind_group = scoped(device, "ssro bind group", || {
+            let t = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("ssro skip tiles"),
+                contents: bytemuck::bytes_of(&skip),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
             let c = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("ssro constants"),
                 contents: bytemuck::bytes_of(constants),
@@ -256,6 +334,14 @@ impl SsroPass {
                         binding: 5,
                         resource: wgpu::BindingResource::TextureView(depth2),
                     },
+                    wgpu::BindGroupEntry {
+                        binding: 6,
+                        resource: tiles.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 7,
+                        resource: t.as_entire_binding(),
+                    },
                 ],
             })
         })?;
@@ -263,8 +349,14 @@ impl SsroPass {
             label: Some("ssro"),
             timestamp_writes: timestamps,
         });
-        pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
+        if skip.enabled != 0 {
+            for p in [&self.tiles_base, &self.tiles_runs] {
+                pass.set_pipeline(p);
+                pass.dispatch_workgroups(skip.tiles_w.div_ceil(8), skip.tiles_h.div_ceil(8), 1);
+            }
+        }
+        pass.set_pipeline(&self.pipeline);
         pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
         Ok(())
     }

@@ -345,3 +345,52 @@ fn a_wrong_output_format_is_an_error_not_a_panic() {
     )
     .is_err());
 }
+
+#[test]
+fn skipping_empty_space_changes_no_pixel() {
+    let Some(ctx) = context_or_skip("skipping_empty_space_changes_no_pixel") else {
+        return;
+    };
+    let skipping = SsroPass::new(&ctx.device).unwrap();
+    assert!(skipping.skip_empty, "the skip is on by default");
+    let mut plain = SsroPass::new(&ctx.device).unwrap();
+    plain.skip_empty = false;
+    // A width that is no multiple of the tiles, and steps that build 8, 16 and 32 px
+    // tiles, or none (the fade edge policy).
+    let (w, h) = (203, 157);
+    let mut compared = 0;
+    for name in builtin::SCENES {
+        let b = builtin::scene(name).unwrap();
+        let cam = b.scene.default_camera(w, h).unwrap();
+        let bvh = ssro_cpu::SceneBvh::build(&b.scene).unwrap();
+        let g = ssro_cpu::render_gbuffer(&bvh, &cam, None).unwrap();
+        for (step_px, edge) in [
+            (1.0, ssro_core::EdgePolicy::Visible),
+            (4.0, ssro_core::EdgePolicy::Visible),
+            (8.0, ssro_core::EdgePolicy::Visible),
+            (12.0, ssro_core::EdgePolicy::Visible),
+            (4.0, ssro_core::EdgePolicy::Fade),
+        ] {
+            let params = SsroParams {
+                radius: b.radius,
+                step_px,
+                edge,
+                ..Default::default()
+            };
+            let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+            let a = ssro_gpu::ssro_on_gbuffer(&ctx, &skipping, &g, &c).unwrap();
+            let p = ssro_gpu::ssro_on_gbuffer(&ctx, &plain, &g, &c).unwrap();
+            let differ = a.data.iter().zip(&p.data).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                differ, 0,
+                "{name}, step {step_px}, {edge:?}: {differ} pixels differ"
+            );
+            assert!(
+                p.counts().occluded > 100,
+                "{name}, step {step_px}: too few occluded"
+            );
+            compared += 1;
+        }
+    }
+    assert_eq!(compared, 3 * 5);
+}

@@ -147,6 +147,8 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "load_depth2",
         "reconstruct_virtual",
         "visibility",
+        "cone_half_space",
+        "region_cannot_block",
         "env_uv",
         "sh9_basis",
         "fresnel_schlick",
@@ -154,4 +156,44 @@ fn wgsl_mirrors_the_core_functions_by_name() {
     ] {
         assert!(names.contains(&f), "common.wgsl lacks `{f}`");
     }
+}
+
+/// A scalar constant of a WGSL module, as f64.
+fn constant(module: &naga::Module, name: &str) -> f64 {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no constant {name}"));
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(naga::Literal::F32(v)) => v as f64,
+        naga::Expression::Literal(naga::Literal::U32(v)) => v as f64,
+        ref e => panic!("{name} is {e:?}"),
+    }
+}
+
+#[test]
+fn the_skip_constants_and_tile_layout_are_the_cores() {
+    use ssro_core::ssro;
+    let (module, _) = parse("ssro");
+    for (name, rust) in [
+        ("SKIP_WINDOW", ssro::SKIP_WINDOW as f64),
+        ("SKIP_TILE_SPAN", ssro::SKIP_TILE_SPAN as f64),
+        ("SKIP_SIN", ssro::SKIP_SIN as f64),
+        ("SKIP_COS", ssro::SKIP_COS as f64),
+        ("SKIP_FAR_MARGIN", ssro::SKIP_FAR_MARGIN as f64),
+        ("EDGE_VISIBLE", ssro::EDGE_VISIBLE as f64),
+        ("NO_SURFACE", ssro::NO_SURFACE as f64),
+    ] {
+        assert_eq!(constant(&module, name), rust, "{name}");
+    }
+    // The uniform the Rust side writes as four u32s in this order.
+    let (members, size) = layout(&module, "SkipTiles");
+    let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["enabled", "shift", "tiles_w", "tiles_h"]);
+    assert_eq!(
+        members.iter().map(|m| m.1).collect::<Vec<_>>(),
+        [0, 4, 8, 12]
+    );
+    assert_eq!(size, 16);
 }
