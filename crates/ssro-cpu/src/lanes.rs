@@ -461,7 +461,8 @@ struct Fetched {
 /// arithmetic on the lanes), and whether the last of them that exists is outside the
 /// image (the march ends there).
 struct SkipWindow<'a> {
-    /// The tiles' size as a power of two, width and height in tiles, and values.
+    /// The tiles' size as a power of two, their width in tiles, the values in one plane
+    /// (one run size) and all planes' values ([`MinDepthTiles::layout`]).
     shift: i32,
     tiles_w: i32,
     plane: i32,
