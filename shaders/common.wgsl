@@ -2,9 +2,9 @@
 // crates/ssro-core/src/{ssro,envmap,shading}.rs function for function, name for name.
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
 // (linear depth, NO_SURFACE where empty), `fn load_depth2(x: u32, y: u32) -> f32` (the
-// second depth layer, read only when c.layer2 is set) and
-// `fn skip_window(s, d, j, i, count, sp, c) -> u32` (SKIP_NONE in a pass without
-// min-depth tiles), which `visibility` calls.
+// second depth layer, read only when c.layer2 is set), `fn skip_tiles() -> bool` (whether
+// the pass has min-depth tiles) and `fn skip_window(s, d, j, i, count, sp, c) -> u32`
+// (called only where it has), which `visibility` calls.
 
 // Same fields, order and layout as ssro_core::params::SsroConstants (96 bytes).
 struct SsroConstants {
@@ -198,7 +198,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     // ssro_cpu::lanes: every SKIP_WINDOW-th sample a pass with min-depth tiles may skip
     // the next SKIP_WINDOW, which cannot block (the same results).
     var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
-    if (c.edge == EDGE_VISIBLE) {
+    if (c.edge == EDGE_VISIBLE && skip_tiles()) {
         sp = cone_half_space(p, n, cos_t, c.radius);
     }
     var i = 0u;

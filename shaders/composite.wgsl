@@ -39,7 +39,11 @@ fn load_depth2(x: u32, y: u32) -> f32 {
     return NO_SURFACE;
 }
 
-// As load_depth2: no min-depth tiles here.
+// As load_depth2: no min-depth tiles here, so skip_window is never called.
+fn skip_tiles() -> bool {
+    return false;
+}
+
 fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
     return SKIP_NONE;
 }

@@ -102,6 +102,10 @@ fn ssro_main(@builtin(global_invocation_id) id: vec3<u32>) {
     textureStore(out_visibility, id.xy, vec4<f32>(f32(code) / 255.0, 0.0, 0.0, 1.0));
 }
 
+fn skip_tiles() -> bool {
+    return skip.enabled != 0u;
+}
+
 fn surface_or_max(z: f32) -> f32 {
     if (z > NO_SURFACE) {
         return z;
@@ -155,11 +159,8 @@ fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
 // i..i + SKIP_WINDOW (those below count) can block, by the tiles that hold their texels'
 // box, widened by a texel on every side (a compiler may fuse the march's and this
 // position's multiply-adds differently), and whether the last of them is outside the
-// image.
+// image. Called only where skip_tiles() holds.
 fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
-    if (skip.enabled == 0u) {
-        return SKIP_NONE;
-    }
     let first = f32(i);
     let last = min(first + f32(SKIP_WINDOW - 1u), f32(count) - 1.0);
     let a = floor(s + (first + j) * c.step_px * d);

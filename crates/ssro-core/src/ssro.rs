@@ -508,7 +508,8 @@ pub const SKIP_FAR_MARGIN: f32 = 1e-5;
 /// Consecutive samples of a march that one empty-space test covers, in the CPU's lanes
 /// and in the GPU pass: every `SKIP_WINDOW`th sample from the `SKIP_WINDOW`th on, the
 /// next `SKIP_WINDOW` are skipped when [`SkipPlane::region_cannot_block`] holds over the
-/// min-depth tiles that hold their texels. Windows of 4 or 16 were slower on the CPU.
+/// min-depth tiles that hold their texels. On the CPU, windows of 4 were slower and
+/// windows of 16 no faster (nave and cathedral).
 pub const SKIP_WINDOW: u32 = 8;
 
 /// The most min-depth tiles, along either axis, of a box that one read bounds: the
@@ -547,6 +548,13 @@ pub fn skip_tile_shift(span: u32) -> Option<u32> {
         .trailing_zeros()
         .max(SKIP_MIN_SHIFT);
     (shift <= SKIP_MAX_SHIFT).then_some(shift)
+}
+
+/// The min-depth tile size, as a power of two, for the windows of a march at `step_px`
+/// ([`skip_tile_shift`] of [`skip_window_span`]), as both backends build the tiles;
+/// `None` where the step is too long for any.
+pub fn skip_tile_shift_for_step(step_px: f32) -> Option<u32> {
+    skip_tile_shift(skip_window_span(step_px))
 }
 
 /// A half-space that holds every sample the blocked test of one pixel can block, and a

@@ -19,9 +19,6 @@ use ssro_core::ssro::{self, NO_SURFACE};
 /// ([`ssro::SKIP_TILE_SPAN`]).
 pub const SPAN: u32 = ssro::SKIP_TILE_SPAN;
 
-/// The smallest tiles, as a power of two ([`ssro::SKIP_MIN_SHIFT`]).
-pub const MIN_SHIFT: u32 = ssro::SKIP_MIN_SHIFT;
-
 /// The largest tiles, as a power of two ([`ssro::SKIP_MAX_SHIFT`]).
 pub const MAX_SHIFT: u32 = ssro::SKIP_MAX_SHIFT;
 
@@ -54,14 +51,8 @@ impl MinDepthTiles {
         Self::default()
     }
 
-    /// The tile size as a power of two for boxes whose texel columns and rows differ by
-    /// at most `span`: [`ssro::skip_tile_shift`].
-    pub fn shift_for(span: u32) -> Option<u32> {
-        ssro::skip_tile_shift(span)
-    }
-
-    /// Fills the tiles of `2^shift` texels (`shift` at most [`MAX_SHIFT`]) from a
-    /// `width x height` depth image. Storage is allocated only when it grows.
+    /// Fills the tiles of `2^shift` texels (`shift` at most [`MAX_SHIFT`], as
+    /// [`ssro::skip_tile_shift`] gives it) from a `width x height` depth image. Storage is allocated only when it grows.
     pub fn build(&mut self, depth: &[f32], width: u32, height: u32, shift: u32) {
         assert_eq!(depth.len(), (width * height) as usize, "depth image size");
         assert!(shift <= MAX_SHIFT, "tiles of 2^{shift} texels");

@@ -93,12 +93,6 @@ fn lanes_of(v: [f32; LANES]) -> F32s {
     }
 }
 
-/// The largest difference between the texel columns (or rows) of [`WINDOW`] consecutive
-/// samples of a march at `step_px`: [`ssro::skip_window_span`].
-pub fn window_span(step_px: f32) -> u32 {
-    ssro::skip_window_span(step_px)
-}
-
 /// The positions of sample `i` (a vector of exact sample indices) of marches from `s`
 /// along `d` with start offsets `j`: `s + (i + j) step d`, as [`MarchStart::position`]
 /// computes it.

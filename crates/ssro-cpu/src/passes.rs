@@ -146,8 +146,7 @@ impl CpuSsro {
         let rays = &self.rays.as_ref().expect("just set").1;
         // The skip bounds a window of samples (`lanes::WINDOW`) by the tiles that hold
         // it; for steps so long that no tiles hold it, none are built.
-        let shift = MinDepthTiles::shift_for(crate::lanes::window_span(constants.step_px));
-        let hiz = match shift {
+        let hiz = match ssro::skip_tile_shift_for_step(constants.step_px) {
             Some(shift) if self.skip_empty => {
                 self.hiz.build(&g.depth, g.width, g.height, shift);
                 Some(&self.hiz)

@@ -10,7 +10,7 @@ use ssro_core::ssro::{
     SKIP_SIN,
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
-use ssro_cpu::hiz::{MinDepthTiles, MIN_SHIFT, SPAN};
+use ssro_cpu::hiz::{MinDepthTiles, SPAN};
 use ssro_cpu::lanes::LANES;
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
@@ -288,7 +288,8 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
             .fold(f32::MAX, f32::min)
     };
     let mut tiles = MinDepthTiles::new();
-    for shift in [MIN_SHIFT, MIN_SHIFT + 1] {
+    let min_shift = ssro::SKIP_MIN_SHIFT;
+    for shift in [min_shift, min_shift + 1] {
         tiles.build(depth, w, h, shift);
         let t = 1u32 << shift;
         let (mut tight, mut bounded, mut wide) = (0, 0, 0);
@@ -339,15 +340,16 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
             .unwrap()
     };
     for step in [1.0f32, 2.5, 4.0, 7.3, 12.0, 40.0] {
-        let span = ssro_cpu::lanes::window_span(step);
-        let shift = MinDepthTiles::shift_for(span).unwrap();
+        let span = ssro::skip_window_span(step);
+        let shift = ssro::skip_tile_shift(span).unwrap();
+        assert_eq!(ssro::skip_tile_shift_for_step(step), Some(shift));
         assert!(most_tiles(span, shift) <= SPAN, "step {step}: span {span}");
         assert!(
-            shift == MIN_SHIFT || most_tiles(span, shift - 1) > SPAN,
+            shift == min_shift || most_tiles(span, shift - 1) > SPAN,
             "step {step}"
         );
     }
-    assert_eq!(MinDepthTiles::shift_for(10_000), None);
+    assert_eq!(ssro::skip_tile_shift(10_000), None);
     // The same size again: the pass keeps its storage.
     let b = builtin::scene("boxes").unwrap();
     let cam = b.scene.default_camera(96, 64).unwrap();

@@ -256,9 +256,8 @@ impl SsroPass {
         }
         let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
         // The tiles for this step, where the march can skip (as the CPU pass decides).
-        let shift =
-            ssro_core::ssro::skip_tile_shift(ssro_core::ssro::skip_window_span(constants.step_px))
-                .filter(|_| self.skip_empty && constants.edge == ssro_core::ssro::EDGE_VISIBLE);
+        let shift = ssro_core::ssro::skip_tile_shift_for_step(constants.step_px)
+            .filter(|_| self.skip_empty && constants.edge == ssro_core::ssro::EDGE_VISIBLE);
         let span = ssro_core::ssro::SKIP_TILE_SPAN as u64;
         let mut skip = match shift {
             Some(shift) => SkipTiles {
