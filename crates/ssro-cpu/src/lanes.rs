@@ -14,6 +14,9 @@
 //!   eight samples of one pixel is my reading; only the times were measured);
 //! - a sample that falls on the pixel's own texel is tested where the scalar loop passes
 //!   over it: its `w` is exactly zero (the same operations give `P`), so it never blocks;
+//! - a step's samples first meet a cheaper, wider form of the blocked test (`Screen`),
+//!   which every sample that blocks passes; the exact test runs on the steps where some
+//!   lane passes it;
 //! - a blocking sample with a known back is handed to [`passes_behind`], the very function
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
@@ -340,6 +343,7 @@ fn march_group(
         .max()
         .unwrap_or(0);
     let window = hiz.and_then(|h| SkipWindow::new(st, h));
+    let screen = Screen::new(st.p, c);
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
         -((st.march >> l & 1) as i32)
@@ -408,7 +412,14 @@ fn march_group(
         let Fetched {
             tx, ty, texel, z, ..
         } = cur;
-        let (ux, vy) = pixel_rays(tx.round_float(), ty.round_float(), c);
+        let (fx, fy) = (tx.round_float(), ty.round_float());
+        // The exact test only where the screen lets a lane through: few steps.
+        let may = reads & screen.may_block(fx, fy, z, st.p, st.n, st.cos_t);
+        if may.to_bitmask() == 0 {
+            i += 1;
+            continue;
+        }
+        let (ux, vy) = pixel_rays(fx, fy, c);
         // `reconstruct_with(..) - p` and `is_blocked`, operation for operation, but for
         // `w.z = -z - p.z`, which is `-(z + p.z)` exactly (rounding is symmetric), so
         // `wz_neg = z + p.z` gives the same `w.z * w.z`, and `-n.z * wz_neg` the same
@@ -418,7 +429,7 @@ fn march_group(
         let wz_neg = z + pz;
         let len = (wx * wx + wy * wy + wz_neg * wz_neg).sqrt();
         let dot = nx * wx + ny * wy + nz_neg * wz_neg;
-        let hit = reads & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
+        let hit = may & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
         let mut blocked = hit.to_bitmask();
         // A lane's blocking sample decides, unless the ray passes behind it.
         while blocked != 0 {
@@ -447,6 +458,91 @@ struct Fetched {
     texel: I32s,
     z: F32s,
     inside: F32s,
+}
+
+/// The [`Screen`]'s margin in units of `u = 2^-24` of its scale (below). A test finds
+/// 4 enough and 0 too little; the analysis asks for about 26. Its multiply-adds may be
+/// fused or not (`F32s` fuses them where the CPU has FMA): the margin allows for either.
+const SCREEN_ULPS: f32 = 256.0;
+
+/// Magnitudes up to which the screen's arithmetic cannot overflow where the exact test's
+/// does not: samples (`z` times the widest pixel ray) and pixel positions beyond it are
+/// let through to the exact test.
+const SCREEN_LIMIT: f32 = 1e15;
+
+/// A necessary condition of the blocked test, cheaper than the test itself: the sample's
+/// `w` from pixel rays made by one multiply-add each (no division) and one multiply-add
+/// per product, and the test's two comparisons widened by a margin that covers the
+/// difference, so that every sample the exact test blocks passes the screen, and few
+/// others: on the nave 604,584 lanes pass it for 594,305 blocked, in 10% of the steps,
+/// and the exact test runs only on those steps (4-6% faster on the nave, cathedral and
+/// dragon, rep by rep in one process).
+///
+/// The margin: the screen's pixel ray differs from the exact one by about `11 u |t|`
+/// (`u = 2^-24`, `t` the projection's `tx` or `ty`), so `w` differs by about
+/// `13 u (|tx| + |ty|) z + 4 u |w|`; `|w|` and `n . w` carry about `3 u |w|` of
+/// rounding each, on both sides. `e = 256 u ((|tx| + |ty| + 1) z + |w|)` is some 10
+/// times all of that, and the screen lets a lane through where
+/// `|w| <= radius + e` and `n . w > cos_t |w| - 2 e`. Comparisons that meet a NaN let
+/// it through. Above [`SCREEN_LIMIT`] (where `|w|^2` could overflow in one computation
+/// and not in the other) every sample is let through.
+struct Screen {
+    /// `u = x a + b` for texel column `x` (`2 tx / W`, `tx / W - tx`); `v` likewise.
+    au: F32s,
+    bu: F32s,
+    av: F32s,
+    bv: F32s,
+    /// `|tx| + |ty| + 1`, or infinity where a lane's pixel lies beyond the limit.
+    kt: F32s,
+    radius: F32s,
+}
+
+impl Screen {
+    /// The screen of marches from the view-space points `p`.
+    fn new(p: [F32s; 3], c: &SsroConstants) -> Self {
+        let splat = F32s::splat;
+        let (w, h) = (c.width as f32, c.height as f32);
+        let far = p.iter().fold(F32s::ZERO, |m, v| m.max(v.abs()));
+        let beyond = !far.simd_lt(splat(SCREEN_LIMIT));
+        let kt = c.tx.abs() + c.ty.abs() + 1.0;
+        Screen {
+            au: splat(2.0 * c.tx / w),
+            bu: splat(c.tx / w - c.tx),
+            av: splat(-2.0 * c.ty / h),
+            bv: splat(c.ty - c.ty / h),
+            kt: beyond.select(splat(f32::INFINITY), splat(kt)),
+            radius: splat(c.radius),
+        }
+    }
+
+    /// The lanes whose samples at texels `(x, y)` (whole numbers) with depth `z` may
+    /// block ([`ssro::is_blocked`] on `reconstruct_with(..) - p` with `n` and `cos_t`);
+    /// `p` as given to [`Screen::new`].
+    #[inline(always)]
+    fn may_block(
+        &self,
+        x: F32s,
+        y: F32s,
+        z: F32s,
+        [px, py, pz]: [F32s; 3],
+        [nx, ny, nz]: [F32s; 3],
+        cos_t: F32s,
+    ) -> F32s {
+        let splat = F32s::splat;
+        let ux = x.mul_add(self.au, self.bu);
+        let vy = y.mul_add(self.av, self.bv);
+        let wx = ux.mul_add(z, -px);
+        let wy = vy.mul_add(z, -py);
+        let wz = -(z + pz);
+        let len = wx.mul_add(wx, wy.mul_add(wy, wz * wz)).sqrt();
+        let dot = nx.mul_add(wx, ny.mul_add(wy, nz * wz));
+        let zt = z * self.kt;
+        let ulps = splat(SCREEN_ULPS * f32::EPSILON * 0.5);
+        let e = zt.mul_add(ulps, len * ulps);
+        let near = !len.simd_gt(e + self.radius);
+        let cone = !dot.simd_le(cos_t.mul_add(len, -(e + e)));
+        z.simd_gt(F32s::ZERO) & (near & cone | !zt.simd_lt(splat(SCREEN_LIMIT)))
+    }
 }
 
 /// The empty-space test of every lane's next [`WINDOW`] samples at once: for each lane,
@@ -747,7 +843,11 @@ mod gather {
 #[cfg(test)]
 mod tests {
     use super::gather::{gather, gather_masked};
-    use super::{F32s, I32s, LANES};
+    use super::{F32s, I32s, Screen, LANES};
+    use glam::Vec3;
+    use ssro_core::camera::Projection;
+    use ssro_core::ssro::{self, reconstruct_with, RayTable};
+    use ssro_core::{SsroConstants, SsroParams};
 
     /// The lanes in the bits of `bits`, as a mask.
     fn lanes(bits: u32) -> F32s {
@@ -759,6 +859,129 @@ mod tests {
     /// Indices `0..LANES` with lane `k` set to `v`.
     fn with(k: usize, v: i32) -> I32s {
         I32s::new(std::array::from_fn(|l| if l == k { v } else { l as i32 }))
+    }
+
+    /// A small deterministic generator (PCG hashes of a counter), uniform in `[0, 1)`.
+    struct Rng(u32);
+
+    impl Rng {
+        fn unit(&mut self) -> f32 {
+            self.0 = self.0.wrapping_add(1);
+            (ssro::pcg_hash(self.0) >> 8) as f32 / (1u32 << 24) as f32
+        }
+        /// Log-uniform in `[lo, hi)`.
+        fn log(&mut self, lo: f32, hi: f32) -> f32 {
+            lo * (hi / lo).powf(self.unit())
+        }
+        /// `v` moved by up to `k` ulps either way.
+        fn ulps(&mut self, v: f32, k: u32) -> f32 {
+            let d = (self.unit() * (2 * k + 1) as f32) as i32 - k as i32;
+            if v == 0.0 || !v.is_finite() {
+                return v;
+            }
+            f32::from_bits((v.to_bits() as i32 + d) as u32)
+        }
+    }
+
+    /// Every sample the exact blocked test blocks passes the screen, on samples placed
+    /// within a few ulps of both of the test's thresholds (where rounding decides), at
+    /// several image sizes, fields of view and radii; and the screen is not a pass-all:
+    /// it rejects nearly every sample far from the thresholds that the test rejects.
+    #[test]
+    fn the_screen_lets_through_every_sample_that_blocks() {
+        let mut rng = Rng(7);
+        let (mut blocked, mut far_misses, mut far_passed) = (0u32, 0u32, 0u32);
+        for (w, h, fov) in [(1280, 1024, 60.0), (333, 77, 120.0), (4096, 16, 10.0)] {
+            let proj = Projection::new(w, h, fov);
+            let rays = RayTable::new(&proj);
+            for radius in [0.5f32, 6.0, 1e4, f32::INFINITY] {
+                let params = SsroParams {
+                    radius,
+                    ..SsroParams::default()
+                };
+                let mut c = SsroConstants::new(&params, &proj).unwrap();
+                for _ in 0..400 {
+                    // Lane `l`: own pixel and depth, a sample texel and depth, a normal and
+                    // a threshold; `near` lanes put the sample at the radius and on the cone.
+                    let near = rng.unit() < 0.75;
+                    let mut lanes = Vec::new();
+                    for _ in 0..LANES {
+                        let (x0, y0) = (
+                            (rng.unit() * w as f32) as u32,
+                            (rng.unit() * h as f32) as u32,
+                        );
+                        let z0 = rng.log(0.01, 1e4);
+                        let p = reconstruct_with(&rays, x0, y0, z0);
+                        let (x, y) = (
+                            (x0 as f32 + (rng.unit() - 0.5) * 64.0).clamp(0.0, (w - 1) as f32)
+                                as u32,
+                            (y0 as f32 + (rng.unit() - 0.5) * 64.0).clamp(0.0, (h - 1) as f32)
+                                as u32,
+                        );
+                        let z = z0 * rng.log(0.5, 2.0);
+                        let wv = reconstruct_with(&rays, x, y, z) - p;
+                        let n = Vec3::new(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5)
+                            .normalize_or(Vec3::Z);
+                        let len = wv.length();
+                        let cos_t = if near && len > 0.0 {
+                            rng.ulps(n.dot(wv) / len, 4).clamp(-1.0, 1.0)
+                        } else {
+                            rng.unit() * 2.0 - 1.0
+                        };
+                        lanes.push((p, n, cos_t, x, y, z, wv, len));
+                    }
+                    // One radius for the whole vector: at one lane's `|w|`, give or take
+                    // ulps, for the near trials.
+                    c.radius = if near {
+                        rng.ulps(lanes[0].7, 4).max(f32::MIN_POSITIVE)
+                    } else {
+                        radius.min(f32::MAX)
+                    };
+                    let v = |f: &dyn Fn(usize) -> f32| F32s::new(std::array::from_fn(f));
+                    let p = [0, 1, 2].map(|k| v(&|l| lanes[l].0[k]));
+                    let n = [0, 1, 2].map(|k| v(&|l| lanes[l].1[k]));
+                    let screen = Screen::new(p, &c);
+                    let may = screen
+                        .may_block(
+                            v(&|l| lanes[l].3 as f32),
+                            v(&|l| lanes[l].4 as f32),
+                            v(&|l| lanes[l].5),
+                            p,
+                            n,
+                            v(&|l| lanes[l].2),
+                        )
+                        .to_bitmask();
+                    let kt = c.tx.abs() + c.ty.abs() + 1.0;
+                    for (l, &(_, n, cos_t, .., z, wv, len)) in lanes.iter().enumerate() {
+                        let hit = ssro::is_blocked(n, wv, cos_t, c.radius);
+                        let passed = may >> l & 1 != 0;
+                        assert!(
+                            !hit || passed,
+                            "lane {l} of {:?}: blocked, screened out",
+                            lanes[l]
+                        );
+                        blocked += hit as u32;
+                        // Misses by far more than the screen's margin, whose scale is
+                        // `kt z + |w|` (the rounding of `w`'s parts).
+                        let s = 1e-3 * (kt * z + len);
+                        let clear = len > c.radius + s || n.dot(wv) < cos_t * len - s;
+                        if !near && clear {
+                            far_misses += 1;
+                            far_passed += passed as u32;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            blocked > 5_000,
+            "only {blocked} samples blocked: the trials miss the thresholds"
+        );
+        assert!(far_misses > 5_000, "only {far_misses} clear misses");
+        assert!(
+            far_passed == 0,
+            "{far_passed} of {far_misses} clear misses passed the screen"
+        );
     }
 
     #[test]
