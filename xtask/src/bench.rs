@@ -270,6 +270,12 @@ struct Row {
     occluded_pixels: u64,
     positions_per_pixel: f64,
     tested_per_pixel: f64,
+    /// What the CPU pass (with its skip) read and did, per pixel and per frame.
+    pass_depth_reads_per_pixel: f64,
+    pass_tile_reads_per_pixel: f64,
+    pass_group_steps: u64,
+    pass_window_tests: u64,
+    pass_windows_skipped: u64,
     cpu_ns_per_tested_sample: f64,
     speedup_vs_reference: f64,
     gpu_vs_cpu_mismatch: Option<f64>,
@@ -316,6 +322,12 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
         );
     }
     let (stats, surface, occluded) = march_stats(&g, &k);
+    // What the timed pass itself read (counted in a run of its own, not timed).
+    let mut tallied = VisibilityMap::default();
+    let work: ssro_cpu::lanes::MarchWork = pass.run_tallied(&g, &k, &mut tallied)?;
+    if tallied != spec {
+        bail!("{}: the counted CPU visibility differs", c.name);
+    }
     let sh = p.env.irradiance_sh9();
     let cpu_frame = if frames {
         measure(reps.min(5), || {
@@ -377,6 +389,11 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
         occluded_pixels: occluded,
         positions_per_pixel: stats.positions as f64 / px,
         tested_per_pixel: stats.tested as f64 / px,
+        pass_depth_reads_per_pixel: work.depth_reads as f64 / px,
+        pass_tile_reads_per_pixel: work.tile_reads as f64 / px,
+        pass_group_steps: work.group_steps,
+        pass_window_tests: work.window_tests,
+        pass_windows_skipped: work.windows_skipped,
         gpu_vs_cpu_mismatch: mismatch,
     })
 }
@@ -456,6 +473,26 @@ fn march_read_rate(rows: usize) -> f64 {
     best
 }
 
+/// The core clock in GHz as a chain of dependent 64-bit multiplies runs it (3 cycles
+/// each on current Intel and AMD cores): under turbo it is above the nominal
+/// "cpu MHz" that a virtual machine reports. The best of a few short runs.
+fn measured_ghz() -> f64 {
+    const N: u64 = 200_000_000;
+    let mut best = 0.0f64;
+    for _ in 0..5 {
+        let t = Instant::now();
+        let mut x = std::hint::black_box(0x9e37_79b9_7f4a_7c15u64);
+        let k = 0xd6e8_feb8_6659_fd93u64;
+        for _ in 0..N {
+            // `k` unknown at every step, so that no two multiplies can be merged.
+            x = x.wrapping_mul(std::hint::black_box(k));
+        }
+        std::hint::black_box(x);
+        best = best.max(3.0 * N as f64 / t.elapsed().as_secs_f64() / 1e9);
+    }
+    best
+}
+
 fn cpu_info() -> (String, f64, u32, usize) {
     let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let field = |k: &str| {
@@ -465,7 +502,8 @@ fn cpu_info() -> (String, f64, u32, usize) {
             .map(|s| s.trim().to_owned())
             .unwrap_or_default()
     };
-    let ghz = field("cpu MHz").parse::<f64>().unwrap_or(2000.0) / 1000.0;
+    // The faster of the nominal and the measured clock: a bound must not be slow.
+    let ghz = (field("cpu MHz").parse::<f64>().unwrap_or(0.0) / 1000.0).max(measured_ghz());
     let flags = field("flags");
     let lanes = if flags.contains("avx512f") {
         16
@@ -585,33 +623,51 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             .max(stream)
             * 1e3
     };
+    // The same bound for what the pass with its skip reads: its depth texels (each
+    // tested at the per-sample cost) and its tile minima, one read each.
+    let own_bound_ms_of = |r: &Row| {
+        let px = (r.width * r.height) as f64;
+        let (depth, tiles) = (
+            r.pass_depth_reads_per_pixel * px,
+            r.pass_tile_reads_per_pixel * px,
+        );
+        let stream = (4 + 12 + 1) as f64 * px / (bw * 1e9);
+        (depth / compute_rate)
+            .max((depth + tiles) / read_rate)
+            .max(stream)
+            * 1e3
+    };
     let mut table = String::new();
     table += &format!(
         "Machine: {model}, {cores} threads, {ghz:.2} GHz, {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method())
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     for r in &rows {
         let bound_ms = bound_ms_of(r);
         let scattered_ms = samples_of(r) / scattered_rate * 1e3;
+        let own_ms = own_bound_ms_of(r);
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), r.reference_ms.median, r.speedup_vs_reference,
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms,
+            r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
         let mut j = serde_json::to_value(r)?;
         j["bound_ms"] = json!(bound_ms);
         j["ratio_to_bound"] = json!(r.cpu_ssro_ms.median / bound_ms);
         j["scattered_reads_ms"] = json!(scattered_ms);
+        j["own_reads_bound_ms"] = json!(own_ms);
+        j["ratio_to_own_reads_bound"] = json!(r.cpu_ssro_ms.median / own_ms);
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches {} neighbouring pixels in lockstep, whose reads lie near each other. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal and the measured clock) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,

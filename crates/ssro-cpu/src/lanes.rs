@@ -149,6 +149,22 @@ pub fn visibility_row(
     hiz: Option<&MinDepthTiles>,
     out: &mut [u8],
 ) {
+    visibility_row_tallied(y, layers, normals, c, rays, hiz, out, &mut ());
+}
+
+/// [`visibility_row`], adding what its marches read to `tally` ([`MarchWork`], or `()`
+/// for nothing: the same code as [`visibility_row`]).
+#[allow(clippy::too_many_arguments)]
+pub fn visibility_row_tallied<T: Tally>(
+    y: u32,
+    layers: DepthLayers,
+    normals: &[Vec3],
+    c: &SsroConstants,
+    rays: &RayTable,
+    hiz: Option<&MinDepthTiles>,
+    out: &mut [u8],
+    tally: &mut T,
+) {
     let w = c.width;
     let row = (y * w) as usize..((y + 1) * w) as usize;
     let depth = &layers.first[row.clone()];
@@ -180,7 +196,7 @@ pub fn visibility_row(
             rays,
             hiz.is_some(),
         );
-        let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays);
+        let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays, tally);
         for (o, v) in out[px].iter_mut().zip(v) {
             *o = v.code();
         }
@@ -303,7 +319,8 @@ impl Starts {
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
 /// none of them can block, in any lane, those steps are not taken.
 #[inline]
-fn march_group(
+#[allow(clippy::too_many_arguments)]
+fn march_group<T: Tally>(
     x0: u32,
     y: u32,
     st: &Starts,
@@ -311,6 +328,7 @@ fn march_group(
     layers: DepthLayers,
     c: &SsroConstants,
     rays: &RayTable,
+    tally: &mut T,
 ) -> [Visibility; LANES] {
     let mut result = st.verdict;
     if st.march == 0 {
@@ -358,13 +376,15 @@ fn march_group(
         let inside = in_image(x, y, c);
         let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
         let texel = ty * wi + tx;
-        let z = gather::gather_masked(depth, texel, mask & inside);
+        let read = mask & inside;
+        let z = gather::gather_masked(depth, texel, read);
         Fetched {
             tx,
             ty,
             texel,
             z,
             inside,
+            read: read.to_bitmask(),
         }
     };
     let exists = |i: u32| wide::bytemuck::cast::<I32s, F32s>(I32s::splat(i as i32).simd_lt(count));
@@ -378,8 +398,9 @@ fn march_group(
         live &= exists(i);
         if let Some(win) = &window {
             if i >= WINDOW && i.is_multiple_of(WINDOW) {
-                let (pass, leave) = win.test(st, s, count, c, i);
+                let (pass, leave, read) = win.test(st, s, count, c, i);
                 let bits = live.to_bitmask();
+                tally.window(read, bits & !pass == 0);
                 if bits & !pass == 0 {
                     // No sample of any lane can block in steps i..i + WINDOW; the lanes whose
                     // march leaves the image there are done.
@@ -395,15 +416,22 @@ fn march_group(
         }
         let cur = match ahead.take() {
             Some(f) => f,
-            None => fetch(i, live),
+            None => {
+                let f = fetch(i, live);
+                tally.reads(f.read);
+                f
+            }
         };
+        tally.step();
         live &= cur.inside;
         if live.to_bitmask() == 0 {
             break;
         }
         if i + 1 < ends {
             // Lanes past their last sample by then read too: the loop's head drops them.
-            ahead = Some(fetch(i + 1, live));
+            let f = fetch(i + 1, live);
+            tally.reads(f.read);
+            ahead = Some(f);
         }
         // A sample on the pixel's own texel is read and tested where the scalar loop
         // passes over it: its `w` is exactly zero (the same operations give `P`), so it
@@ -449,6 +477,69 @@ fn march_group(
     result
 }
 
+/// What the lanes' marches do, told as they do it: [`MarchWork`] counts it, `()`
+/// ignores it (and compiles to nothing).
+pub trait Tally: Default + Send {
+    /// A step taken (sample `i` of every marching lane).
+    #[inline(always)]
+    fn step(&mut self) {}
+    /// Depth texels read, by the lanes in the bits of `lanes`.
+    #[inline(always)]
+    fn reads(&mut self, _lanes: u32) {}
+    /// An empty-space test, whose tiles were read by the lanes in the bits of `lanes`,
+    /// and whether its steps were skipped.
+    #[inline(always)]
+    fn window(&mut self, _lanes: u32, _skipped: bool) {}
+    /// The sum of two tallies.
+    fn merge(self, other: Self) -> Self;
+}
+
+impl Tally for () {
+    fn merge(self, _: ()) {}
+}
+
+/// The work of a frame's lane marches ([`crate::CpuSsro::run_tallied`]): what the
+/// benchmark divides the pass's time by.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MarchWork {
+    /// Steps taken by groups of [`LANES`] pixels.
+    pub group_steps: u64,
+    /// Depth texels read (one per reading lane and step, the read-ahead included).
+    pub depth_reads: u64,
+    /// Empty-space tests made.
+    pub window_tests: u64,
+    /// Empty-space tests whose steps were skipped.
+    pub windows_skipped: u64,
+    /// Tile minima read by those tests (one per reading lane).
+    pub tile_reads: u64,
+}
+
+impl Tally for MarchWork {
+    #[inline(always)]
+    fn step(&mut self) {
+        self.group_steps += 1;
+    }
+    #[inline(always)]
+    fn reads(&mut self, lanes: u32) {
+        self.depth_reads += u64::from(lanes.count_ones());
+    }
+    #[inline(always)]
+    fn window(&mut self, lanes: u32, skipped: bool) {
+        self.window_tests += 1;
+        self.windows_skipped += u64::from(skipped);
+        self.tile_reads += u64::from(lanes.count_ones());
+    }
+    fn merge(self, o: Self) -> Self {
+        MarchWork {
+            group_steps: self.group_steps + o.group_steps,
+            depth_reads: self.depth_reads + o.depth_reads,
+            window_tests: self.window_tests + o.window_tests,
+            windows_skipped: self.windows_skipped + o.windows_skipped,
+            tile_reads: self.tile_reads + o.tile_reads,
+        }
+    }
+}
+
 /// One step's reads: texels, their index and depth, and which lanes' samples are inside
 /// the image.
 #[derive(Clone, Copy)]
@@ -458,6 +549,8 @@ struct Fetched {
     texel: I32s,
     z: F32s,
     inside: F32s,
+    /// Bits of the lanes that read.
+    read: u32,
 }
 
 /// The [`Screen`]'s margin in units of `u = 2^-24` of its scale (below). A test finds
@@ -574,8 +667,9 @@ impl<'a> SkipWindow<'a> {
         })
     }
 
-    /// Bits of `pass`, and the mask of `leave`, per lane, for its samples `i..i + WINDOW`;
-    /// `s` and `count` are the lanes' march origins and sample counts.
+    /// Bits of `pass`, the mask of `leave` and the bits of the lanes that read a tile,
+    /// per lane, for its samples `i..i + WINDOW`; `s` and `count` are the lanes' march
+    /// origins and sample counts.
     #[inline]
     fn test(
         &self,
@@ -584,7 +678,7 @@ impl<'a> SkipWindow<'a> {
         count: I32s,
         c: &SsroConstants,
         i: u32,
-    ) -> (u32, F32s) {
+    ) -> (u32, F32s, u32) {
         let splat = F32s::splat;
         let (zero, one) = (splat(0.0), splat(1.0));
         let first = splat(i as f32);
@@ -621,7 +715,7 @@ impl<'a> SkipWindow<'a> {
         let mq = mx * qx + my * qy - mz;
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
         let pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
-        (pass.to_bitmask(), exist & !inside)
+        (pass.to_bitmask(), exist & !inside, read.to_bitmask())
     }
 }
 

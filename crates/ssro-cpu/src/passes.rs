@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::visibility_row;
+use crate::lanes::{visibility_row_tallied, Tally};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -124,6 +124,17 @@ impl CpuSsro {
         constants: &SsroConstants,
         out: &mut VisibilityMap,
     ) -> Result<()> {
+        self.run_tallied::<()>(g, constants, out)
+    }
+
+    /// [`CpuSsro::run`], also counting what the marches read (`T = MarchWork`; with
+    /// `T = ()` it is `run`). The same output; counting costs a few percent.
+    pub fn run_tallied<T: Tally>(
+        &mut self,
+        g: &GBuffer,
+        constants: &SsroConstants,
+        out: &mut VisibilityMap,
+    ) -> Result<T> {
         // Sizes here; the per-pixel checks run with the rows, in parallel.
         g.validate_layout()?;
         if (g.width, g.height) != (constants.width, constants.height) {
@@ -161,11 +172,15 @@ impl CpuSsro {
         out.data
             .par_chunks_mut(w)
             .enumerate()
-            .try_for_each(|(y, row)| {
+            .map(|(y, row)| {
                 g.validate_pixels(y * w..(y + 1) * w)?;
-                visibility_row(y as u32, layers, &g.normal, constants, rays, hiz, row);
-                Ok(())
+                let mut t = T::default();
+                visibility_row_tallied(
+                    y as u32, layers, &g.normal, constants, rays, hiz, row, &mut t,
+                );
+                Ok(t)
             })
+            .try_reduce(T::default, |a, b| Ok(a.merge(b)))
     }
 }
 

@@ -381,3 +381,100 @@ fn the_pass_checks_every_row_of_the_gbuffer() {
     }
     assert!(ssro_cpu::ssro_pass(&g, &c).is_ok());
 }
+
+/// Counts the scalar march's sample positions and its blocked tests within the radius
+/// (not the tests of a slab's back, which pass an infinite radius).
+#[derive(Default)]
+struct Counted {
+    positions: u64,
+    tested: u64,
+}
+
+impl ssro::MarchObserver for Counted {
+    fn position(&mut self, _q: glam::Vec2) {
+        self.positions += 1;
+    }
+    fn tested(&mut self, _n: Vec3, _w: Vec3, _cos_t: f32, radius: f32) {
+        self.tested += u64::from(radius < f32::MAX);
+    }
+}
+
+#[test]
+fn the_tallied_pass_counts_what_the_marches_read_and_changes_nothing() {
+    let (w, h) = (203, 157);
+    for name in builtin::SCENES {
+        let b = builtin::scene(name).unwrap();
+        let cam = b.scene.default_camera(w, h).unwrap();
+        let bvh = SceneBvh::build(&b.scene).unwrap();
+        let g = render_gbuffer_layers(&bvh, &cam, true, None).unwrap();
+        let (_, params) = variants(b.radius)[0];
+        let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+        let proj = c.projection();
+        let mut scalar_work = Counted::default();
+        let mut marching = 0u64;
+        for y in 0..h {
+            for x in 0..w {
+                let i = (y * w + x) as usize;
+                let before = scalar_work.positions;
+                ssro::march(
+                    x,
+                    y,
+                    DepthLayers::of(&g),
+                    g.normal[i],
+                    &c,
+                    &proj,
+                    &mut scalar_work,
+                );
+                marching += u64::from(scalar_work.positions > before);
+            }
+        }
+        let mut plain = ssro_cpu::lanes::MarchWork::default();
+        for skip in [false, true] {
+            let mut pass = CpuSsro::new();
+            pass.skip_empty = skip;
+            let (mut out, mut tallied) = (VisibilityMap::default(), VisibilityMap::default());
+            pass.run(&g, &c, &mut out).unwrap();
+            let work: ssro_cpu::lanes::MarchWork = pass.run_tallied(&g, &c, &mut tallied).unwrap();
+            assert_eq!(
+                out, tallied,
+                "{name}, skip {skip}: counting changed the output"
+            );
+            assert!(
+                work.group_steps > 0 && work.depth_reads > 0,
+                "{name}: {work:?}"
+            );
+            assert!(
+                work.windows_skipped <= work.window_tests,
+                "{name}: {work:?}"
+            );
+            assert!(
+                work.tile_reads <= work.window_tests * LANES as u64,
+                "{name}: {work:?}"
+            );
+            if skip {
+                assert!(
+                    work.windows_skipped > 0,
+                    "{name}: nothing skipped: {work:?}"
+                );
+                assert!(
+                    work.depth_reads < plain.depth_reads && work.group_steps < plain.group_steps,
+                    "{name}: the skip reads no less: {work:?} vs {plain:?}"
+                );
+            } else {
+                // Every sample the scalar march tests is read by its lane; lanes also read
+                // their own texel's samples, and at most two more per march (the read
+                // ahead past a blocking sample, and past the last).
+                assert_eq!(work.window_tests, 0, "{name}: {work:?}");
+                assert!(
+                    work.depth_reads >= scalar_work.tested
+                        && work.depth_reads <= scalar_work.positions + 2 * marching,
+                    "{name}: {} depth reads for {} tested samples, {} positions, {marching} marches",
+                    work.depth_reads,
+                    scalar_work.tested,
+                    scalar_work.positions
+                );
+                plain = work;
+            }
+        }
+    }
+}
