@@ -576,8 +576,8 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// `13 u (|tx| + |ty|) z + 4 u |w|`; `|w|` and `n . w` carry about `3 u |w|` of
 /// rounding each, on both sides. `e = 256 u ((|tx| + |ty| + 1) z + |w|)` is some 10
 /// times all of that, and the screen lets a lane through where
-/// `|w| <= radius + e` and `n . w > cos_t |w| - 2 e`. Comparisons that meet a NaN let
-/// it through. Above [`SCREEN_LIMIT`] (where `|w|^2` could overflow in one computation
+/// `|w| <= radius + e` and `n . w > cos_t |w| - 2 e` (and `z > 0`). Those two comparisons
+/// let a NaN through. Above [`SCREEN_LIMIT`] (where `|w|^2` could overflow in one computation
 /// and not in the other) every sample is let through.
 struct Screen {
     /// `u = x a + b` for texel column `x` (`2 tx / W`, `tx / W - tx`); `v` likewise.

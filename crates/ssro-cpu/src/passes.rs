@@ -127,8 +127,9 @@ impl CpuSsro {
         self.run_tallied::<()>(g, constants, out)
     }
 
-    /// [`CpuSsro::run`], also counting what the marches read (`T = MarchWork`; with
-    /// `T = ()` it is `run`). The same output; counting costs a few percent.
+    /// [`CpuSsro::run`], also counting what the marches read: with
+    /// `T =` [`crate::lanes::MarchWork`] the counts, with `T = ()` nothing (that is
+    /// `run`). The output is the same either way.
     pub fn run_tallied<T: Tally>(
         &mut self,
         g: &GBuffer,
