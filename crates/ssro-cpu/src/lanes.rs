@@ -139,23 +139,11 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 
 /// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
 /// [`ssro::visibility_with`] gives it. [`LANES`] pixels at a time: their set-up on the
-/// lanes (`march_starts`), then their marches in lockstep (`march_group`).
-pub fn visibility_row(
-    y: u32,
-    layers: DepthLayers,
-    normals: &[Vec3],
-    c: &SsroConstants,
-    rays: &RayTable,
-    hiz: Option<&MinDepthTiles>,
-    out: &mut [u8],
-) {
-    visibility_row_tallied(y, layers, normals, c, rays, hiz, out, &mut ());
-}
-
-/// [`visibility_row`], adding what its marches read to `tally` ([`MarchWork`], or `()`
-/// for nothing: the same code as [`visibility_row`]).
+/// lanes (`march_starts`), then their marches in lockstep (`march_group`). What the
+/// marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it (the same
+/// code as without counting).
 #[allow(clippy::too_many_arguments)]
-pub fn visibility_row_tallied<T: Tally>(
+pub fn visibility_row<T: Tally>(
     y: u32,
     layers: DepthLayers,
     normals: &[Vec3],

@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_row_tallied, Tally};
+use crate::lanes::{visibility_row, Tally};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -176,7 +176,7 @@ impl CpuSsro {
             .map(|(y, row)| {
                 g.validate_pixels(y * w..(y + 1) * w)?;
                 let mut t = T::default();
-                visibility_row_tallied(
+                visibility_row(
                     y as u32, layers, &g.normal, constants, rays, hiz, row, &mut t,
                 );
                 Ok(t)
