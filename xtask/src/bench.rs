@@ -615,27 +615,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let read_rate = march_read_rate(16);
     let scattered_rate = march_read_rate(1024);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
-    let bound_ms_of = |r: &Row| {
-        let samples = samples_of(r);
+    // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`
+    // samples and makes `reads` reads.
+    let bound = |r: &Row, tested: f64, reads: f64| {
         let stream = (4 + 12 + 1) as f64 * (r.width * r.height) as f64 / (bw * 1e9);
-        (samples / compute_rate)
-            .max(samples / read_rate)
-            .max(stream)
-            * 1e3
+        (tested / compute_rate).max(reads / read_rate).max(stream) * 1e3
     };
-    // The same bound for what the pass with its skip reads: its depth texels (each
-    // tested at the per-sample cost) and its tile minima, one read each.
+    // The plain march: every sample tested is one read.
+    let bound_ms_of = |r: &Row| bound(r, samples_of(r), samples_of(r));
+    // What the pass with its skip reads: its depth texels (each tested at the
+    // per-sample cost) and its tile minima, one read each.
     let own_bound_ms_of = |r: &Row| {
         let px = (r.width * r.height) as f64;
-        let (depth, tiles) = (
-            r.pass_depth_reads_per_pixel * px,
-            r.pass_tile_reads_per_pixel * px,
-        );
-        let stream = (4 + 12 + 1) as f64 * px / (bw * 1e9);
-        (depth / compute_rate)
-            .max((depth + tiles) / read_rate)
-            .max(stream)
-            * 1e3
+        let depth = r.pass_depth_reads_per_pixel * px;
+        bound(r, depth, depth + r.pass_tile_reads_per_pixel * px)
     };
     let mut table = String::new();
     table += &format!(

@@ -52,7 +52,8 @@ impl MinDepthTiles {
     }
 
     /// Fills the tiles of `2^shift` texels (`shift` at most [`MAX_SHIFT`], as
-    /// [`ssro::skip_tile_shift`] gives it) from a `width x height` depth image. Storage is allocated only when it grows.
+    /// [`ssro::skip_tile_shift`] gives it) from a `width x height` depth image. Storage
+    /// is allocated only when it grows.
     pub fn build(&mut self, depth: &[f32], width: u32, height: u32, shift: u32) {
         assert_eq!(depth.len(), (width * height) as usize, "depth image size");
         assert!(shift <= MAX_SHIFT, "tiles of 2^{shift} texels");
