@@ -5,9 +5,10 @@
 //!
 //! A box is bounded by the tiles that hold it, rounded out to whole tiles, rather than by
 //! the 2 x 2 tiles of a coarser level that a min-depth pyramid reads. On the nave at step 4,
-//! 74% of the skip tests (all 16 lanes at once) passed this way, against 64% with the
-//! pyramid this replaced and 80% for the true minimum over each box. The group steps fell
-//! from 3.07M to 2.33M a frame, and the test is one gather instead of four.
+//! 74% of the skip tests (all 16 lanes at once) pass this way. When the tiles replaced the
+//! pyramid, that was against 64% with the pyramid and 80% for the true minimum over each
+//! box, and the group steps fell from 3.07M to 2.33M a frame; the test is one gather
+//! instead of four.
 //!
 //! The GPU pass builds the same tiles (`tiles_base` and `tiles_runs` in
 //! `shaders/ssro.wgsl`) and reads them in `skip_window`.
