@@ -244,7 +244,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
             var back = F32_MAX;
-            if (c.thickness < F32_MAX || c.thickness_per_depth > 0.0) {
+            if (has_slabs(c)) {
                 back = slab_back_depth(zi, c);
             }
             if (c.layer2 != 0u) {
@@ -338,6 +338,12 @@ fn reconstruct_virtual(t: vec2<f32>, z: f32, proj: Projection) -> vec3<f32> {
     let u = 2.0 * (t.x + 0.5) / f32(proj.width) - 1.0;
     let v = 1.0 - 2.0 * (t.y + 0.5) / f32(proj.height);
     return vec3<f32>(u * proj.tx * z, v * proj.ty * z, -z);
+}
+
+// Whether depth samples are slabs of finite thickness (slab_back_depth) rather than the
+// paper's infinitely deep height field.
+fn has_slabs(c: SsroConstants) -> bool {
+    return c.thickness < F32_MAX || c.thickness_per_depth > 0.0;
 }
 
 fn slab_back_depth(z: f32, c: SsroConstants) -> f32 {

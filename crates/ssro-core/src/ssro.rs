@@ -472,7 +472,7 @@ pub fn passes_behind<O: MarchObserver>(
     obs: &mut O,
 ) -> bool {
     let mut back = f32::MAX;
-    if c.thickness < f32::MAX || c.thickness_per_depth > 0.0 {
+    if has_slabs(c) {
         back = slab_back_depth(zi, c);
     }
     if let Some(d2) = second {
@@ -722,6 +722,13 @@ pub fn reconstruct_virtual(t: Vec2, z: f32, proj: &Projection) -> Vec3 {
     let u = 2.0 * (t.x + 0.5) / proj.width as f32 - 1.0;
     let v = 1.0 - 2.0 * (t.y + 0.5) / proj.height as f32;
     Vec3::new(u * proj.tx * z, v * proj.ty * z, -z)
+}
+
+/// Whether depth samples are slabs of finite thickness ([`slab_back_depth`]) rather than
+/// the paper's infinitely deep height field.
+#[inline]
+pub fn has_slabs(c: &SsroConstants) -> bool {
+    c.thickness < f32::MAX || c.thickness_per_depth > 0.0
 }
 
 /// Linear depth of the back of the slab a depth sample at `z` stands for:

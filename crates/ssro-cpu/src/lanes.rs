@@ -330,6 +330,11 @@ fn march_group<T: Tally>(
     let w = c.width;
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
+    // Without slabs or a second layer no sample has a known back ([`passes_behind`] is
+    // `false`): every blocking sample decides, all lanes of a step at once, without the
+    // lane-by-lane loop (2.7% faster on the nave, 3.8% on the dragon, no change on the
+    // cathedral: median ratios, rep by rep in one process).
+    let backs = second.is_some() || ssro::has_slabs(c);
     let splat = F32s::splat;
     let (zero, half) = (splat(0.0), splat(0.5));
     let lane = F32s::new(std::array::from_fn(|l| l as f32));
@@ -447,6 +452,15 @@ fn march_group<T: Tally>(
         let dot = nx * wx + ny * wy + nz_neg * wz_neg;
         let hit = may & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
         let mut blocked = hit.to_bitmask();
+        if !backs {
+            for (l, r) in result.iter_mut().enumerate() {
+                if blocked >> l & 1 != 0 {
+                    *r = Visibility::Occluded;
+                }
+            }
+            live &= !hit;
+            blocked = 0;
+        }
         // A lane's blocking sample decides, unless the ray passes behind it.
         while blocked != 0 {
             let l = blocked.trailing_zeros() as usize;

@@ -142,6 +142,7 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "pcg_hash",
         "start_offset",
         "march_limit",
+        "has_slabs",
         "slab_back_depth",
         "exit_distance",
         "load_depth2",
