@@ -131,6 +131,17 @@ impl GBuffer {
         Ok(())
     }
 
+    /// The check [`GBuffer::validate_pixels`] makes of one pixel of depth `z` and normal
+    /// `n`: `z` finite and not negative, and where `z` is a surface, `n` finite with
+    /// `n.length_squared() > 1e-12`. Exposed so that a pass can fold it into its own
+    /// reads (as the CPU pass does) and ask `validate_pixels` for the message only
+    /// where it fails.
+    #[inline(always)]
+    pub fn pixel_is_valid(z: f32, n: Vec3) -> bool {
+        let l = n.length_squared();
+        (z.is_finite() & (z >= 0.0)) & (!(z > NO_SURFACE) | (n.is_finite() & (l > 1e-12)))
+    }
+
     /// The per-pixel half of [`GBuffer::validate`] over the pixel indices `range`: depth
     /// finite and not negative, and a finite, non-zero normal wherever there is a surface.
     /// Split out so that a pass can check its rows in parallel; the sizes must already
@@ -139,14 +150,10 @@ impl GBuffer {
         let (depth, normal) = (&self.depth[range.clone()], &self.normal[range.clone()]);
         // Branch-free over the whole range (it vectorizes); the slow search for the
         // message only runs when something is wrong.
-        let ok = |z: f32, n: Vec3| {
-            let l = n.length_squared();
-            (z.is_finite() & (z >= 0.0)) & (!(z > NO_SURFACE) | (n.is_finite() & (l > 1e-12)))
-        };
         let all = depth
             .iter()
             .zip(normal)
-            .fold(true, |acc, (&z, &n)| acc & ok(z, n));
+            .fold(true, |acc, (&z, &n)| acc & Self::pixel_is_valid(z, n));
         if all {
             return Ok(());
         }

@@ -23,6 +23,10 @@
 //!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthTiles`])
 //!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches.
 //!
+//! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
+//! set-up reads, not in a pass of its own; a row that fails it is handed back for
+//! [`GBuffer::validate_pixels`] to name the pixel.
+//!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
@@ -38,7 +42,7 @@ use ssro_core::ssro::{
     self, cone_half_space, march_start, passes_behind, reconstruct_with, DepthLayers, MarchStart,
     RayTable,
 };
-use ssro_core::{SsroConstants, Visibility};
+use ssro_core::{GBuffer, SsroConstants, Visibility};
 
 /// [`LANES`] `f32`s: one AVX-512 register where the build has AVX-512, else the `wide`
 /// crate's eight lanes (one AVX register, or two SSE ones).
@@ -142,6 +146,11 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 /// lanes (`march_starts`), then their marches in lockstep (`march_group`). What the
 /// marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it (the same
 /// code as without counting).
+///
+/// Returns whether every pixel of the row passed [`GBuffer::pixel_is_valid`], checked on
+/// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own).
+/// Where one did not, the row's codes mean nothing and [`GBuffer::validate_pixels`]
+/// says what is wrong.
 #[allow(clippy::too_many_arguments)]
 pub fn visibility_row<T: Tally>(
     y: u32,
@@ -152,25 +161,30 @@ pub fn visibility_row<T: Tally>(
     hiz: Option<&MinDepthTiles>,
     out: &mut [u8],
     tally: &mut T,
-) {
+) -> bool {
     let w = c.width;
     let row = (y * w) as usize..((y + 1) * w) as usize;
     let depth = &layers.first[row.clone()];
     let normals = &normals[row];
     if c.edge != ssro::EDGE_VISIBLE {
         // The other edge policies read beyond the image: the scalar march.
+        let mut valid = true;
         for (x, o) in out.iter_mut().enumerate() {
+            valid &= GBuffer::pixel_is_valid(depth[x], normals[x]);
             *o = ssro::visibility_with(x as u32, y, layers, normals[x], c, rays).code();
         }
-        return;
+        return valid;
     }
     let hiz = hiz.filter(|h| !h.is_empty());
+    let mut valid = true;
     let mut x0 = 0usize;
     while x0 < w as usize {
         let n = (w as usize - x0).min(LANES);
         let px = x0..x0 + n;
         if depth[px.clone()].iter().all(|&z| !(z > ssro::NO_SURFACE)) {
-            // Background only (30% of the dragon's groups): no set-up to make.
+            // Background only (30% of the dragon's groups): no set-up to make. A valid
+            // depth without a surface is zero (finite, not negative, not above zero).
+            valid &= depth[px.clone()].iter().all(|&z| z == ssro::NO_SURFACE);
             out[px].fill(Visibility::NoSurface.code());
             x0 += n;
             continue;
@@ -184,12 +198,14 @@ pub fn visibility_row<T: Tally>(
             rays,
             hiz.is_some(),
         );
+        valid &= starts.valid;
         let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays, tally);
         for (o, v) in out[px].iter_mut().zip(v) {
             *o = v.code();
         }
         x0 += n;
     }
+    valid
 }
 
 /// The set-up of the pixels `x0..x0 + LANES` of a row, lane `l` for pixel `x0 + l`:
@@ -209,6 +225,8 @@ struct Starts {
     limit: F32s,
     far: F32s,
     plane: u32,
+    /// Whether every pixel passed [`GBuffer::pixel_is_valid`].
+    valid: bool,
 }
 
 impl Starts {
@@ -260,6 +278,10 @@ impl Starts {
             }
         }
         let v = f.map(F32s::new);
+        let valid = depth
+            .iter()
+            .zip(normals)
+            .all(|(&z, &n)| GBuffer::pixel_is_valid(z, n));
         Starts {
             p: [v[0], v[1], v[2]],
             n: [v[3], v[4], v[5]],
@@ -273,6 +295,7 @@ impl Starts {
             limit: v[13],
             far: v[14],
             plane,
+            valid,
         }
     }
 
@@ -753,7 +776,14 @@ fn march_starts<const PLANES: bool>(
     let nx = gather::gather(flat, xyz);
     let ny = gather::gather(flat, xyz + I32s::splat(1));
     let nz = gather::gather(flat, xyz + I32s::splat(2));
-    let r = one / (nx * nx + ny * ny + nz * nz).sqrt();
+    let len2 = nx * nx + ny * ny + nz * nz;
+    // GBuffer::pixel_is_valid, on the values read here: `len2` is its `length_squared`.
+    let inf = splat(f32::INFINITY);
+    let finite = |v: F32s| v.abs().simd_lt(inf);
+    let normal_ok = finite(nx) & finite(ny) & finite(nz) & len2.simd_gt(splat(1e-12));
+    let valid =
+        (finite(z) & z.simd_ge(zero) & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
+    let r = one / len2.sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
     // v = (-p).normalize(), cos_a = n.v
     let (vx, vy, vz) = (-px, -py, -pz);
@@ -833,6 +863,7 @@ fn march_starts<const PLANES: bool>(
         limit: zero,
         far: zero,
         plane: 0,
+        valid,
     };
     if !PLANES {
         return st;

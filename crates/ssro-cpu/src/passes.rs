@@ -174,11 +174,15 @@ impl CpuSsro {
             .par_chunks_mut(w)
             .enumerate()
             .map(|(y, row)| {
-                g.validate_pixels(y * w..(y + 1) * w)?;
                 let mut t = T::default();
-                visibility_row(
+                let valid = visibility_row(
                     y as u32, layers, &g.normal, constants, rays, hiz, row, &mut t,
                 );
+                // The row checked its pixels as it read them; the message comes from
+                // the G-buffer's own check.
+                if !valid {
+                    g.validate_pixels(y * w..(y + 1) * w)?;
+                }
                 Ok(t)
             })
             .try_reduce(T::default, |a, b| Ok(a.merge(b)))

@@ -364,22 +364,73 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     assert_eq!(out, first);
 }
 
+/// The pass checks the pixels as its rows read them (`GBuffer::pixel_is_valid`) and asks
+/// `GBuffer::validate_pixels` for the message: every bad value must be caught wherever it
+/// sits: in a group of sky only (no set-up), in a full group of lanes, in the row's last
+/// few pixels (set up one by one), and on the scalar path of the other edge policies.
 #[test]
-fn the_pass_checks_every_row_of_the_gbuffer() {
-    let b = builtin::scene("boxes").unwrap();
-    let cam = b.scene.default_camera(64, 48).unwrap();
+fn the_pass_checks_every_pixel_of_the_gbuffer_wherever_it_sits() {
+    let b = builtin::scene("knot").unwrap();
+    // Not a multiple of the lanes: each row ends with a partial group.
+    let (w, h) = (LANES as u32 * 4 + 6, 48);
+    let cam = b.scene.default_camera(w, h).unwrap();
     let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
-    let c = SsroConstants::new(&SsroParams::default(), &cam.projection()).unwrap();
-    let surface = (0..g.len()).rev().find(|&i| g.has_surface(i)).unwrap();
-    let mut bad_depth = g.clone();
-    bad_depth.depth[40 * 64 + 17] = f32::NAN;
-    let mut bad_normal = g.clone();
-    bad_normal.normal[surface] = Vec3::ZERO;
-    for (what, bad) in [("depth", bad_depth), ("normal", bad_normal)] {
-        let err = ssro_cpu::ssro_pass(&bad, &c).unwrap_err().to_string();
-        assert!(err.contains(what), "{what}: {err}");
+    let w = w as usize;
+    let group_is_sky = |i: usize| {
+        let x0 = i % w / LANES * LANES;
+        x0 + LANES <= w && (x0..x0 + LANES).all(|x| !g.has_surface(i - i % w + x))
+    };
+    let sky_group = (0..g.len())
+        .find(|&i| group_is_sky(i))
+        .expect("a group of sky");
+    let in_full = |i: usize| i % w < w / LANES * LANES;
+    let surface_full = (0..g.len())
+        .find(|&i| g.has_surface(i) && in_full(i))
+        .unwrap();
+    let surface_tail = (0..g.len())
+        .rfind(|&i| g.has_surface(i) && !in_full(i))
+        .unwrap();
+    let sky_tail = (0..g.len())
+        .find(|&i| !g.has_surface(i) && !in_full(i))
+        .unwrap();
+    let mut bad: Vec<(&str, GBuffer)> = vec![];
+    for i in [sky_group, surface_full, surface_tail, sky_tail] {
+        for z in [f32::NAN, -1.0, f32::INFINITY, -f32::INFINITY] {
+            let mut g = g.clone();
+            g.depth[i] = z;
+            bad.push(("depth", g));
+        }
     }
-    assert!(ssro_cpu::ssro_pass(&g, &c).is_ok());
+    for i in [surface_full, surface_tail] {
+        for n in [Vec3::NAN, Vec3::new(0.0, f32::INFINITY, 0.0), Vec3::ZERO] {
+            let mut g = g.clone();
+            g.normal[i] = n;
+            bad.push(("normal", g));
+        }
+    }
+    for edge in [EdgePolicy::Visible, EdgePolicy::Fade, EdgePolicy::Clamp] {
+        let params = SsroParams {
+            edge,
+            radius: b.radius,
+            ..SsroParams::default()
+        };
+        let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+        for skip in [true, false] {
+            let mut pass = CpuSsro::new();
+            pass.skip_empty = skip;
+            let mut out = VisibilityMap::default();
+            for (k, (what, g)) in bad.iter().enumerate() {
+                let err = pass.run(g, &c, &mut out).unwrap_err().to_string();
+                assert!(err.contains(what), "{edge:?}, skip {skip}, case {k}: {err}");
+            }
+            pass.run(&g, &c, &mut out).unwrap();
+            // A normal off a surface is never read: any value is allowed there.
+            let mut sky_nan = g.clone();
+            sky_nan.normal[sky_group] = Vec3::NAN;
+            sky_nan.normal[sky_tail] = Vec3::NAN;
+            pass.run(&sky_nan, &c, &mut out).unwrap();
+        }
+    }
 }
 
 /// Counts the scalar march's sample positions and its blocked tests within the radius
