@@ -289,7 +289,29 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, Ssr
     Ok((p, bvh, g, k))
 }
 
-fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -> Result<Row> {
+/// The best rate of cached reads (`march_read_rate(16, ..)`) seen so far in the run.
+/// Each timed round of the CPU pass measures it again beside the pass, so that the bound
+/// rests on the fastest the machine was seen to read, not on one moment of a shared
+/// machine: a slow moment would raise the bound and flatter the pass.
+#[derive(Default)]
+struct BestReadRate(std::cell::Cell<f64>);
+
+impl BestReadRate {
+    fn measure(&self, runs: usize) {
+        self.0.set(self.0.get().max(march_read_rate(16, runs)));
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    c: &Case,
+    w: u32,
+    h: u32,
+    reps: usize,
+    gpu: Option<&Gpu>,
+    frames: bool,
+    reads: &BestReadRate,
+) -> Result<Row> {
     let (p, bvh, g, k) = prepare(c, w, h)?;
     let t = Instant::now();
     let _ = SceneBvh::build(&p.scene)?;
@@ -302,13 +324,18 @@ fn row(c: &Case, w: u32, h: u32, reps: usize, gpu: Option<&Gpu>, frames: bool) -
     let mut plain = ssro_cpu::CpuSsro::new();
     plain.skip_empty = false;
     let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
-    let [cpu_ssro, cpu_plain, reference_ms] = measure_interleaved(
+    let [cpu_ssro, cpu_plain, reference_ms, _] = measure_interleaved(
         reps,
         [
             &mut || Ok(pass.run(&g, &k, &mut vis)?),
             &mut || Ok(plain.run(&g, &k, &mut plain_vis)?),
             &mut || {
                 ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
+                Ok(())
+            },
+            // The bound's read rate, in the same rounds (its own time is not used).
+            &mut || {
+                reads.measure(2);
                 Ok(())
             },
         ],
@@ -436,16 +463,16 @@ fn read_bandwidth_gbs() -> f64 {
 /// line that is not in the nearest caches: the rate of scattered reads. With 16 rows
 /// (128 KiB) the image stays in the core's cache: the rate of reads that hit it, the
 /// fastest such reads can go, which is why the bound uses it.
-fn march_read_rate(rows: usize) -> f64 {
+fn march_read_rate(rows: usize, runs: usize) -> f64 {
     use rayon::prelude::*;
     const W: usize = 2048;
     const GROUP: usize = 16;
     let img: Vec<f32> = (0..W * rows).map(|i| (i % 97) as f32).collect();
     let mask = img.len() - 1;
     let groups = 1usize << 15;
-    // The best of many short runs: the machine is shared, and a rate is a best case.
+    // The best of `runs` short runs: the machine is shared, and a rate is a best case.
     let mut best = 0.0f64;
-    for _ in 0..15 {
+    for _ in 0..runs {
         let t = Instant::now();
         let s: f32 = (0..groups)
             .into_par_iter()
@@ -527,6 +554,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let gpu = Gpu::new()?;
     let adapter = gpu.as_ref().map(|g| g.ctx.adapter_name());
     let out = OutDir::create(&args.out)?;
+    let reads = BestReadRate::default();
     let mut cases = vec![case("nave").expect("built in")];
     if ssro_core::shared_testdata_dir().is_some() {
         cases.push(case("dragon").expect("known"));
@@ -537,7 +565,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut rows = vec![];
     for c in &cases {
         eprintln!("bench {} at {w}x{h} ...", c.name);
-        rows.push(row(c, w, h, reps, gpu.as_ref(), true)?);
+        rows.push(row(c, w, h, reps, gpu.as_ref(), true, &reads)?);
     }
 
     // Scaling on the built-in nave: pixels, then step, then triangles.
@@ -553,7 +581,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut by_size = vec![];
     for &(sw, sh) in &sizes {
         eprintln!("scaling: {sw}x{sh}");
-        by_size.push(row(&nave, sw, sh, reps.min(5), gpu.as_ref(), false)?);
+        by_size.push(row(
+            &nave,
+            sw,
+            sh,
+            reps.min(5),
+            gpu.as_ref(),
+            false,
+            &reads,
+        )?);
     }
     let steps: Vec<f32> = if !sweeps {
         vec![]
@@ -569,7 +605,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             step,
             ..nave.clone()
         };
-        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false)?);
+        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false, &reads)?);
     }
     let levels = if quick { 1 } else { 4 };
     let mut by_tris = vec![];
@@ -612,8 +648,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
-    let read_rate = march_read_rate(16);
-    let scattered_rate = march_read_rate(1024);
+    reads.measure(15);
+    let read_rate = reads.0.get();
+    let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`
     // samples and makes `reads` reads.
@@ -660,7 +697,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal and the measured clock) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal and the measured clock) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,
