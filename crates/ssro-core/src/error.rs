@@ -5,9 +5,9 @@ use std::path::PathBuf;
 /// Errors from loading scenes and images, validating parameters and shaping buffers.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A file could not be read. What the operating system said is the
-    /// error's `source()`, not repeated in its message (a report that prints the chain,
-    /// such as anyhow's `{:#}`, would say it twice).
+    /// A file could not be read. What the operating system said is the error's
+    /// `source()`, not repeated in its message: a report that prints the chain, such as
+    /// anyhow's `{:#}`, would say it twice.
     #[error("cannot read {path}")]
     Io {
         /// The file in question.

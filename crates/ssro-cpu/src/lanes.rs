@@ -151,6 +151,7 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 /// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own).
 /// Where one did not, the row's codes mean nothing and [`GBuffer::validate_pixels`]
 /// says what is wrong.
+#[must_use = "a row whose pixels failed the check holds no verdicts"]
 #[allow(clippy::too_many_arguments)]
 pub fn visibility_row<T: Tally>(
     y: u32,
