@@ -300,6 +300,10 @@ impl BestReadRate {
     fn measure(&self, runs: usize) {
         self.0.set(self.0.get().max(march_read_rate(16, runs)));
     }
+
+    fn best(&self) -> f64 {
+        self.0.get()
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -649,7 +653,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
     reads.measure(15);
-    let read_rate = reads.0.get();
+    let read_rate = reads.best();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`

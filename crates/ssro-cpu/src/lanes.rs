@@ -183,9 +183,11 @@ pub fn visibility_row<T: Tally>(
         let n = (w as usize - x0).min(LANES);
         let px = x0..x0 + n;
         if depth[px.clone()].iter().all(|&z| !(z > ssro::NO_SURFACE)) {
-            // Background only (30% of the dragon's groups): no set-up to make. A valid
-            // depth without a surface is zero (finite, not negative, not above zero).
-            valid &= depth[px.clone()].iter().all(|&z| z == ssro::NO_SURFACE);
+            // Background only (30% of the dragon's groups): no set-up to make.
+            valid &= depth[px.clone()]
+                .iter()
+                .zip(&normals[px.clone()])
+                .all(|(&z, &n)| GBuffer::pixel_is_valid(z, n));
             out[px].fill(Visibility::NoSurface.code());
             x0 += n;
             continue;
@@ -483,19 +485,19 @@ fn march_group<T: Tally>(
                 }
             }
             live &= !hit;
-            blocked = 0;
-        }
-        // A lane's blocking sample decides, unless the ray passes behind it.
-        while blocked != 0 {
-            let l = blocked.trailing_zeros() as usize;
-            blocked &= blocked - 1;
-            let (bx, by) = (tx.to_array()[l] as u32, ty.to_array()[l] as u32);
-            let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
-            let m = st.lane(l, x0, y);
-            let t = texel.to_array()[l] as usize;
-            if !passes_behind(&m, z.to_array()[l], t, second, c, at, &mut ()) {
-                result[l] = Visibility::Occluded;
-                live &= lane.simd_ne(splat(l as f32));
+        } else {
+            // A lane's blocking sample decides, unless the ray passes behind it.
+            while blocked != 0 {
+                let l = blocked.trailing_zeros() as usize;
+                blocked &= blocked - 1;
+                let (bx, by) = (tx.to_array()[l] as u32, ty.to_array()[l] as u32);
+                let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
+                let m = st.lane(l, x0, y);
+                let t = texel.to_array()[l] as usize;
+                if !passes_behind(&m, z.to_array()[l], t, second, c, at, &mut ()) {
+                    result[l] = Visibility::Occluded;
+                    live &= lane.simd_ne(splat(l as f32));
+                }
             }
         }
         i += 1;
@@ -782,8 +784,8 @@ fn march_starts<const PLANES: bool>(
     let inf = splat(f32::INFINITY);
     let finite = |v: F32s| v.abs().simd_lt(inf);
     let normal_ok = finite(nx) & finite(ny) & finite(nz) & len2.simd_gt(splat(1e-12));
-    let valid =
-        (finite(z) & z.simd_ge(zero) & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
+    let depth_ok = z.simd_ge(zero) & z.simd_lt(inf);
+    let valid = (depth_ok & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
     let r = one / len2.sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
     // v = (-p).normalize(), cos_a = n.v
