@@ -506,7 +506,7 @@ fn march_group<T: Tally>(
 }
 
 /// What the lanes' marches do, told as they do it: [`MarchWork`] counts it, `()`
-/// ignores it (and compiles to nothing).
+/// ignores it (its methods are empty).
 pub trait Tally: Default + Send {
     /// A step taken (sample `i` of every marching lane).
     #[inline(always)]
@@ -596,8 +596,9 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// per product, and the test's two comparisons widened by a margin that covers the
 /// difference, so that every sample the exact test blocks passes the screen, and few
 /// others: on the nave 604,584 lanes pass it for 594,305 blocked, in 10% of the steps,
-/// and the exact test runs only on those steps (4-6% faster on the nave, cathedral and
-/// dragon, rep by rep in one process).
+/// and the exact test runs only on those steps (13%, 9% and 7% faster on the nave,
+/// cathedral and dragon than the exact test on every step: median ratios, rep by rep in
+/// one process).
 ///
 /// The margin: the screen's pixel ray differs from the exact one by about `11 u |t|`
 /// (`u = 2^-24`, `t` the projection's `tx` or `ty`), so `w` differs by about
