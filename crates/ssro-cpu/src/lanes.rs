@@ -1,17 +1,21 @@
-//! The CPU's SSRO pass, [`LANES`] pixels at once (16 with AVX-512, else 8): their set-up
-//! on the lanes, then their marches in lockstep, one pixel per lane.
+//! The CPU's SSRO pass, [`LANES`] pixels at once (16 with AVX-512, else 8), a block
+//! [`BLOCK_W`] wide and [`BAND`] high: their set-up on the lanes, then their marches in
+//! lockstep, one pixel per lane.
 //!
-//! [`visibility_row`] computes exactly what [`ssro_core::ssro::visibility_with`] computes,
+//! [`visibility_band`] computes exactly what [`ssro_core::ssro::visibility_with`] computes,
 //! bit for bit: per pixel the operations of [`march_start`] (in `march_starts`), per
 //! sample the same float operations in the same order, only laid out as lanes ([`F32s`],
 //! the `wide` crate's `f32x16` or `f32x8`). What differs is the order of *work*, never of
 //! results:
-//! - step `i` of `march_group` reads and tests sample `i` of each of the group's
-//!   neighbouring pixels; a lane stops at its pixel's first blocking sample, at its first
-//!   sample outside the image and after its last, as the scalar loop does, and the group
-//!   stops when every lane has. Neighbours march along nearly the same line, so one
-//!   step's reads are near each other in the image (why this is faster than marching
-//!   eight samples of one pixel is my reading; only the times were measured);
+//! - step `i` of `march_group` reads and tests sample `i` of each of the block's pixels;
+//!   a lane stops at its pixel's first blocking sample, at its first sample outside the
+//!   image and after its last, as the scalar loop does, and the group stops when every
+//!   lane has. Neighbours march along nearly the same line, so one step's reads are near
+//!   each other in the image (why this is faster than marching eight samples of one
+//!   pixel is my reading; only the times were measured). A square block keeps its
+//!   pixels closer together than a row of 16: their marches end and pass the
+//!   empty-space test more alike, so fewer steps are taken with lanes idle or for one
+//!   lane's sake (nave: 2.37M group steps in rows of 16, 1.71M in blocks of 4 x 4);
 //! - a sample that falls on the pixel's own texel is tested where the scalar loop passes
 //!   over it: its `w` is exactly zero (the same operations give `P`), so it never blocks;
 //! - a step's samples first meet a cheaper, wider form of the blocked test (`Screen`),
@@ -24,7 +28,7 @@
 //!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches.
 //!
 //! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
-//! set-up reads, not in a pass of its own; a row that fails it is handed back for
+//! set-up reads, not in a pass of its own; a band that fails it is handed back for
 //! [`GBuffer::validate_pixels`] to name the pixel.
 //!
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
@@ -61,9 +65,10 @@ pub type I32s = wide::i32x8;
 
 use crate::hiz::{MinDepthTiles, SPAN};
 
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512 (20-25% faster
-/// than the 8-lane build for x86-64-v3 on this project's AVX-512 machine, on the nave,
-/// dragon and cathedral, as the best of 25 alternated runs), else 8.
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
+/// this project's AVX-512 machine the 16-lane build (blocks of 4 x 4) beat the 8-lane one
+/// for x86-64-v3 (4 x 2): best minimum of 5 alternated runs, nave 38.8 vs 55.2 ms,
+/// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2.
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
@@ -141,20 +146,30 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
     )
 }
 
-/// One row of the SSRO pass: `out[x]` is the [`Visibility`] code of pixel `(x, y)`, as
-/// [`ssro::visibility_with`] gives it. [`LANES`] pixels at a time: their set-up on the
-/// lanes (`march_starts`), then their marches in lockstep (`march_group`). What the
-/// marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it (the same
-/// code as without counting).
+/// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
+/// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 16 lanes,
+/// 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (median per-rep ratios to 16 x 1 of
+/// 0.80-0.83 on the nave and 0.79-0.82 on the cathedral for 4 x 4, 0.85-0.89 for the
+/// others; the dragon's about 1.0 for all).
+pub const BLOCK_W: usize = 4;
+/// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
+pub const BAND: usize = LANES / BLOCK_W;
+
+/// Rows `y0..y0 + out.len() / width` (at most [`BAND`]) of the SSRO pass:
+/// `out[r * width + x]` is the [`Visibility`] code of pixel `(x, y0 + r)`, as
+/// [`ssro::visibility_with`] gives it. A block of [`LANES`] pixels at a time: their
+/// set-up on the lanes (`march_starts`), then their marches in lockstep (`march_group`).
+/// What the marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it
+/// (the same code as without counting).
 ///
-/// Returns whether every pixel of the row passed [`GBuffer::pixel_is_valid`], checked on
+/// Returns whether every pixel of the band passed [`GBuffer::pixel_is_valid`], checked on
 /// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own).
-/// Where one did not, the row's codes mean nothing and [`GBuffer::validate_pixels`]
+/// Where one did not, the band's codes mean nothing and [`GBuffer::validate_pixels`]
 /// says what is wrong.
-#[must_use = "a row whose pixels failed the check holds no verdicts"]
+#[must_use = "a band whose pixels failed the check holds no verdicts"]
 #[allow(clippy::too_many_arguments)]
-pub fn visibility_row<T: Tally>(
-    y: u32,
+pub fn visibility_band<T: Tally>(
+    y0: u32,
     layers: DepthLayers,
     normals: &[Vec3],
     c: &SsroConstants,
@@ -163,57 +178,69 @@ pub fn visibility_row<T: Tally>(
     out: &mut [u8],
     tally: &mut T,
 ) -> bool {
-    let w = c.width;
-    let row = (y * w) as usize..((y + 1) * w) as usize;
-    let depth = &layers.first[row.clone()];
-    let normals = &normals[row];
+    let w = c.width as usize;
+    let rows = out.len() / w;
+    let first = y0 as usize * w;
+    let depth = layers.first;
     if c.edge != ssro::EDGE_VISIBLE {
         // The other edge policies read beyond the image: the scalar march.
         let mut valid = true;
-        for (x, o) in out.iter_mut().enumerate() {
-            valid &= GBuffer::pixel_is_valid(depth[x], normals[x]);
-            *o = ssro::visibility_with(x as u32, y, layers, normals[x], c, rays).code();
+        for (k, o) in out.iter_mut().enumerate() {
+            let (x, y) = ((k % w) as u32, y0 + (k / w) as u32);
+            let (z, n) = (depth[first + k], normals[first + k]);
+            valid &= GBuffer::pixel_is_valid(z, n);
+            *o = ssro::visibility_with(x, y, layers, n, c, rays).code();
         }
         return valid;
     }
     let hiz = hiz.filter(|h| !h.is_empty());
     let mut valid = true;
     let mut x0 = 0usize;
-    while x0 < w as usize {
-        let n = (w as usize - x0).min(LANES);
-        let px = x0..x0 + n;
-        if depth[px.clone()].iter().all(|&z| !(z > ssro::NO_SURFACE)) {
-            // Background only (30% of the dragon's groups): no set-up to make.
-            valid &= depth[px.clone()]
-                .iter()
-                .zip(&normals[px.clone()])
-                .all(|(&z, &n)| GBuffer::pixel_is_valid(z, n));
-            out[px].fill(Visibility::NoSurface.code());
-            x0 += n;
+    while x0 < w {
+        let bw = (w - x0).min(BLOCK_W);
+        // The block's pixels, as indices into `out` (those of its lanes that exist).
+        let lanes = (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows);
+        let at = |l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
+        if lanes
+            .clone()
+            .all(|l| !(depth[first + at(l)] > ssro::NO_SURFACE))
+        {
+            // Background only (30% of the dragon's blocks): no set-up to make.
+            for l in lanes {
+                let k = at(l);
+                valid &= GBuffer::pixel_is_valid(depth[first + k], normals[first + k]);
+                out[k] = Visibility::NoSurface.code();
+            }
+            x0 += bw;
             continue;
         }
         let starts = Starts::of(
             x0 as u32,
-            y,
-            &depth[px.clone()],
-            &normals[px.clone()],
+            y0,
+            bw,
+            rows,
+            depth,
+            normals,
             c,
             rays,
             hiz.is_some(),
         );
         valid &= starts.valid;
-        let v = march_group(x0 as u32, y, &starts, hiz, layers, c, rays, tally);
-        for (o, v) in out[px].iter_mut().zip(v) {
-            *o = v.code();
+        let v = march_group(&starts, hiz, layers, c, rays, tally);
+        for l in lanes {
+            out[at(l)] = v[l].code();
         }
-        x0 += n;
+        x0 += bw;
     }
     valid
 }
 
-/// The set-up of the pixels `x0..x0 + LANES` of a row, lane `l` for pixel `x0 + l`:
-/// the fields of their [`MarchStart`]s and [`SkipPlane`]s as vectors.
+/// The set-up of a block of pixels, lane `l` for pixel `(x0 + l % BLOCK_W, y0 + l /
+/// BLOCK_W)`: the fields of their [`MarchStart`]s and [`SkipPlane`]s as vectors.
 struct Starts {
+    /// Each lane's pixel.
+    x: [u32; LANES],
+    y: [u32; LANES],
     p: [F32s; 3],
     n: [F32s; 3],
     cos_t: F32s,
@@ -233,33 +260,43 @@ struct Starts {
 }
 
 impl Starts {
-    /// The set-up of the `depth.len()` (at most [`LANES`]) pixels from `x0` of row `y`, whose
-    /// depths and normals these are: on the lanes ([`march_starts`]) for a whole group;
-    /// for the row's last few one by one, by the scalar [`march_start`] and
+    /// The set-up of the block of `bw` columns from `x0` and `rows` rows from `y0`
+    /// (at most [`BLOCK_W`] and [`BAND`]), of the image whose depths and normals these
+    /// are: on the lanes ([`march_starts`]) for a whole block; for the image's last few
+    /// columns or rows one by one, by the scalar [`march_start`] and
     /// [`cone_half_space`], and the lanes past them do not march. Without `planes` (no
     /// skip) no lane has a [`SkipPlane`].
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     fn of(
         x0: u32,
-        y: u32,
+        y0: u32,
+        bw: usize,
+        rows: usize,
         depth: &[f32],
         normals: &[Vec3],
         c: &SsroConstants,
         rays: &RayTable,
         planes: bool,
     ) -> Self {
-        if depth.len() == LANES {
+        if bw == BLOCK_W && rows == BAND {
             return if planes {
-                march_starts::<true>(x0, y, depth, normals, c, rays)
+                march_starts::<true>(x0, y0, depth, normals, c, rays)
             } else {
-                march_starts::<false>(x0, y, depth, normals, c, rays)
+                march_starts::<false>(x0, y0, depth, normals, c, rays)
             };
         }
+        let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
+        let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
         let mut f = [[0.0f32; LANES]; 15];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface; LANES];
-        for l in 0..depth.len() {
-            match march_start(x0 + l as u32, y, depth[l], normals[l], c, rays, &mut ()) {
+        let mut valid = true;
+        for l in (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows) {
+            let k = (y[l] * c.width + x[l]) as usize;
+            let (z, nrm) = (depth[k], normals[k]);
+            valid &= GBuffer::pixel_is_valid(z, nrm);
+            match march_start(x[l], y[l], z, nrm, c, rays, &mut ()) {
                 Err(v) => verdict[l] = v,
                 Ok(m) => {
                     march |= 1 << l;
@@ -281,11 +318,9 @@ impl Starts {
             }
         }
         let v = f.map(F32s::new);
-        let valid = depth
-            .iter()
-            .zip(normals)
-            .all(|(&z, &n)| GBuffer::pixel_is_valid(z, n));
         Starts {
+            x,
+            y,
             p: [v[0], v[1], v[2]],
             n: [v[3], v[4], v[5]],
             cos_t: v[6],
@@ -303,22 +338,22 @@ impl Starts {
     }
 
     /// Lane `l`'s [`MarchStart`] (of a lane that marches).
-    fn lane(&self, l: usize, x0: u32, y: u32) -> MarchStart {
+    fn lane(&self, l: usize) -> MarchStart {
         let at = |v: F32s| v.to_array()[l];
         MarchStart {
             p: Vec3::new(at(self.p[0]), at(self.p[1]), at(self.p[2])),
             n: Vec3::new(at(self.n[0]), at(self.n[1]), at(self.n[2])),
             cos_t: at(self.cos_t),
             d: Vec2::new(at(self.d[0]), at(self.d[1])),
-            s: Vec2::new((x0 + l as u32) as f32 + 0.5, y as f32 + 0.5),
+            s: Vec2::new(self.x[l] as f32 + 0.5, self.y[l] as f32 + 0.5),
             j: at(self.j),
             count: self.count[l],
         }
     }
 }
 
-/// The marches of the pixels of `st` (pixels `x0..x0 + LANES` of row `y`) in lockstep:
-/// step `i` reads sample `i` of every pixel still marching, one pixel per lane. Each
+/// The marches of the pixels of `st` (a block) in lockstep: step `i` reads sample `i`
+/// of every pixel still marching, one pixel per lane. Each
 /// lane visits its own samples in order and stops at the first that blocks (unless the
 /// ray passes behind it, [`passes_behind`]), at the first outside the image and after
 /// its `count`, as the scalar loop does; the group stops when no lane marches.
@@ -335,8 +370,6 @@ impl Starts {
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
-    x0: u32,
-    y: u32,
     st: &Starts,
     hiz: Option<&MinDepthTiles>,
     layers: DepthLayers,
@@ -364,8 +397,11 @@ fn march_group<T: Tally>(
     let splat = F32s::splat;
     let (zero, half) = (splat(0.0), splat(0.5));
     let lane = F32s::new(std::array::from_fn(|l| l as f32));
-    // Pixel columns and row, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
-    let (xf, yf) = (splat(x0 as f32) + lane, splat(y as f32));
+    // Pixel columns and rows, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
+    let (xf, yf) = (
+        F32s::new(st.x.map(|x| x as f32)),
+        F32s::new(st.y.map(|y| y as f32)),
+    );
     let s = [xf + half, yf + half];
     let [px, py, pz] = st.p;
     let [nx, ny, nz] = st.n;
@@ -492,7 +528,7 @@ fn march_group<T: Tally>(
                 blocked &= blocked - 1;
                 let (bx, by) = (tx.to_array()[l] as u32, ty.to_array()[l] as u32);
                 let at = |zz: f32| reconstruct_with(rays, bx, by, zz);
-                let m = st.lane(l, x0, y);
+                let m = st.lane(l);
                 let t = texel.to_array()[l] as usize;
                 if !passes_behind(&m, z.to_array()[l], t, second, c, at, &mut ()) {
                     result[l] = Visibility::Occluded;
@@ -748,17 +784,17 @@ impl<'a> SkipWindow<'a> {
     }
 }
 
-/// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the pixels
-/// `x0..x0 + LANES` of row `y` at once: every operation of the scalar functions, in
-/// their order, on the lanes (a test holds them equal bit for bit), but for those whose
-/// result is known exactly (below). `depth` and `normals` are those pixels'.
+/// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the block of pixels from
+/// `(x0, y0)` at once: every operation of the scalar functions, in their order, on the
+/// lanes (a test holds them equal bit for bit), but for those whose result is known
+/// exactly (below). `depth` and `normals` are the image's.
 ///
 /// Of its 25 divisions and square roots, 5 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
 #[inline]
 fn march_starts<const PLANES: bool>(
     x0: u32,
-    y: u32,
+    y0: u32,
     depth: &[f32],
     normals: &[Vec3],
     c: &SsroConstants,
@@ -768,15 +804,24 @@ fn march_starts<const PLANES: bool>(
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
     let max0 = |v: F32s| v.simd_gt(zero).select(v, zero);
-    let z = F32s::new(depth[..LANES].try_into().expect("LANES pixels"));
+    let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
+    let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
+    // Each lane's column and row in the block, and its pixel's index in the image.
+    let (dx_l, dy_l) = (
+        I32s::new(std::array::from_fn(|l| (l % BLOCK_W) as i32)),
+        I32s::new(std::array::from_fn(|l| (l / BLOCK_W) as i32)),
+    );
+    let w = I32s::splat(c.width as i32);
+    let at = (I32s::splat(y0 as i32) + dy_l) * w + I32s::splat(x0 as i32) + dx_l;
+    let z = gather::gather(depth, at);
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with
-    let cols = &rays.columns()[x0 as usize..x0 as usize + LANES];
-    let ux = F32s::new(cols.try_into().expect("LANES columns"));
-    let (px, py, pz) = (ux * z, splat(rays.rows()[y as usize]) * z, -z);
+    let ux = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
+    let vy = gather::gather(rays.rows(), I32s::splat(y0 as i32) + dy_l);
+    let (px, py, pz) = (ux * z, vy * z, -z);
     // n = normal.normalize()
-    let flat: &[f32] = wide::bytemuck::cast_slice(&normals[..LANES]);
-    let xyz = I32s::new(std::array::from_fn(|l| 3 * l as i32));
+    let flat: &[f32] = wide::bytemuck::cast_slice(normals);
+    let xyz = at * I32s::splat(3);
     let nx = gather::gather(flat, xyz);
     let ny = gather::gather(flat, xyz + I32s::splat(1));
     let nz = gather::gather(flat, xyz + I32s::splat(2));
@@ -807,9 +852,7 @@ fn march_starts<const PLANES: bool>(
     let no_dir = dlen.simd_lt(splat(ssro::MIN_MARCH_DIR));
     let (dx, dy) = (dx / dlen, dy / dlen);
     // start_offset (integer hashing: per pixel)
-    let j = lanes_of(std::array::from_fn(|l| {
-        ssro::start_offset(x0 + l as u32, y, c)
-    }));
+    let j = lanes_of(std::array::from_fn(|l| ssro::start_offset(x[l], y[l], c)));
     // march_limit
     let len = (px * px + py * py + pz * pz).sqrt();
     let sin_delta = splat(c.radius) / len;
@@ -846,6 +889,8 @@ fn march_starts<const PLANES: bool>(
     let occluded = occluded.to_bitmask();
     let settled = (within_bias | no_dir).to_bitmask();
     let mut st = Starts {
+        x,
+        y,
         p: [px, py, pz],
         n: [nx, ny, nz],
         cos_t,

@@ -8,15 +8,15 @@
 //!   casting one primary ray through the pixel centre (exact pixel-centre sampling,
 //!   no back-face culling, back faces of double-sided materials get reversed normals).
 //! - [`ssro_pass`]: screen-space reflection occlusion over any G-buffer, calling
-//!   [`ssro_core::ssro::visibility`]'s march for [`lanes::LANES`] neighbouring pixels at
-//!   a time (16 with AVX-512, else 8), in lockstep ([`lanes`], the same results bit for
-//!   bit). Usable alone with your own depth and normals.
+//!   [`ssro_core::ssro::visibility`]'s march for a block of [`lanes::LANES`] pixels at
+//!   a time (4 x 4 with AVX-512, else 4 x 2), in lockstep ([`lanes`], the same results
+//!   bit for bit). Usable alone with your own depth and normals.
 //! - [`composite`]: the shading of DESIGN.md section 4 into linear RGB.
 //! - [`denoise`]: the edge-aware filter that turns jittered binary visibility into graded.
 //! - [`reference_visibility`]: the ground truth, every surface pixel's reflection ray
 //!   traced through the BVH with `tmax` = the occlusion radius, any hit.
 //!
-//! Work is split by rows so that both cores stay busy; buffers are flat and nothing is
+//! Work is split by bands of rows so that both cores stay busy; buffers are flat and nothing is
 //! allocated per pixel.
 
 mod bvh;

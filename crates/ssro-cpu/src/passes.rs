@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_row, Tally};
+use crate::lanes::{visibility_band, Tally};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -170,18 +170,20 @@ impl CpuSsro {
         out.width = g.width;
         out.height = g.height;
         out.data.resize(g.len(), 0);
+        let band = crate::lanes::BAND;
         out.data
-            .par_chunks_mut(w)
+            .par_chunks_mut(w * band)
             .enumerate()
-            .map(|(y, row)| {
+            .map(|(k, rows)| {
                 let mut t = T::default();
-                let valid = visibility_row(
-                    y as u32, layers, &g.normal, constants, rays, hiz, row, &mut t,
-                );
-                // The row checked its pixels as it read them; the message comes from
+                let y0 = (k * band) as u32;
+                let valid =
+                    visibility_band(y0, layers, &g.normal, constants, rays, hiz, rows, &mut t);
+                // The band checked its pixels as it read them; the message comes from
                 // the G-buffer's own check.
                 if !valid {
-                    g.validate_pixels(y * w..(y + 1) * w)?;
+                    let first = y0 as usize * w;
+                    g.validate_pixels(first..first + rows.len())?;
                 }
                 Ok(t)
             })

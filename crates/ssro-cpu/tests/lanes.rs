@@ -11,7 +11,7 @@ use ssro_core::ssro::{
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
 use ssro_cpu::hiz::{MinDepthTiles, SPAN};
-use ssro_cpu::lanes::LANES;
+use ssro_cpu::lanes::{BAND, BLOCK_W, LANES};
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
 /// The core's scalar march over every pixel: the definition.
@@ -105,7 +105,8 @@ fn variants(radius: f32) -> Vec<(&'static str, SsroParams)> {
 
 #[test]
 fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
-    // A width that is not a multiple of 8 or 16 lanes, so the row tails run too.
+    // Neither size a multiple of a block's (4 x 4 or 4 x 2), so the blocks at the right
+    // and bottom edges, set up one pixel at a time, run too.
     let (w, h) = (203, 157);
     let (mut checked, mut background) = (0, 0);
     for name in builtin::SCENES {
@@ -113,12 +114,15 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
         let cam = b.scene.default_camera(w, h).unwrap();
         let bvh = SceneBvh::build(&b.scene).unwrap();
         let g = render_gbuffer_layers(&bvh, &cam, true, None).unwrap();
-        // Groups of lanes with no surface at all take their own path.
-        background += g
-            .depth
-            .chunks(w as usize)
-            .flat_map(|row| row.chunks_exact(LANES))
-            .filter(|grp| grp.iter().all(|&z| z == ssro::NO_SURFACE))
+        // Blocks with no surface at all take their own path.
+        background += (0..h as usize / BAND)
+            .flat_map(|by| (0..w as usize / BLOCK_W).map(move |bx| (bx, by)))
+            .filter(|&(bx, by)| {
+                (0..LANES).all(|l| {
+                    let (x, y) = (bx * BLOCK_W + l % BLOCK_W, by * BAND + l / BLOCK_W);
+                    g.depth[y * w as usize + x] == ssro::NO_SURFACE
+                })
+            })
             .count();
         for (what, params) in variants(b.radius) {
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
@@ -366,42 +370,58 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
 
 /// The pass checks the pixels as its rows read them (`GBuffer::pixel_is_valid`) and asks
 /// `GBuffer::validate_pixels` for the message: every bad value must be caught wherever it
-/// sits: in a group of sky only (no set-up), in a full group of lanes, in the row's last
-/// few pixels (set up one by one), and on the scalar path of the other edge policies.
+/// sits: in a block of sky only (no set-up), in a full block of lanes, in the blocks at
+/// the right and bottom edges (set up one by one), and on the scalar path of the other
+/// edge policies.
 #[test]
 fn the_pass_checks_every_pixel_of_the_gbuffer_wherever_it_sits() {
     let b = builtin::scene("knot").unwrap();
-    // Not a multiple of the lanes: each row ends with a partial group.
-    let (w, h) = (LANES as u32 * 4 + 6, 48);
+    // Neither size a multiple of a block's: the last column of blocks is 2 wide and the
+    // last band 1 high.
+    let (w, h) = (LANES as u32 * 4 + 6, 4 * BAND as u32 * 3 + 1);
     let cam = b.scene.default_camera(w, h).unwrap();
     let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
-    let w = w as usize;
-    let group_is_sky = |i: usize| {
-        let x0 = i % w / LANES * LANES;
-        x0 + LANES <= w && (x0..x0 + LANES).all(|x| !g.has_surface(i - i % w + x))
+    let (w, h) = (w as usize, h as usize);
+    let (full_w, full_h) = (w / BLOCK_W * BLOCK_W, h / BAND * BAND);
+    let in_full = |i: usize| i % w < full_w && i / w < full_h;
+    let block_is_sky = |i: usize| {
+        let (x0, y0) = (i % w / BLOCK_W * BLOCK_W, i / w / BAND * BAND);
+        in_full(i) && (0..LANES).all(|l| !g.has_surface((y0 + l / BLOCK_W) * w + x0 + l % BLOCK_W))
     };
     let sky_group = (0..g.len())
-        .find(|&i| group_is_sky(i))
-        .expect("a group of sky");
-    let in_full = |i: usize| i % w < w / LANES * LANES;
+        .find(|&i| block_is_sky(i))
+        .expect("a block of sky");
     let surface_full = (0..g.len())
         .find(|&i| g.has_surface(i) && in_full(i))
         .unwrap();
+    // The right edge's blocks and the bottom band's.
+    let right = |i: usize| i % w >= full_w;
+    let bottom = |i: usize| i / w >= full_h;
     let surface_tail = (0..g.len())
-        .rfind(|&i| g.has_surface(i) && !in_full(i))
+        .rfind(|&i| g.has_surface(i) && right(i))
         .unwrap();
     let sky_tail = (0..g.len())
-        .find(|&i| !g.has_surface(i) && !in_full(i))
+        .find(|&i| !g.has_surface(i) && right(i))
+        .unwrap();
+    // A surface pixel of the bottom band.
+    let surface_bottom = (0..g.len())
+        .find(|&i| g.has_surface(i) && bottom(i) && !right(i))
         .unwrap();
     let mut bad: Vec<(&str, GBuffer)> = vec![];
-    for i in [sky_group, surface_full, surface_tail, sky_tail] {
+    for i in [
+        sky_group,
+        surface_full,
+        surface_tail,
+        sky_tail,
+        surface_bottom,
+    ] {
         for z in [f32::NAN, -1.0, f32::INFINITY, -f32::INFINITY] {
             let mut g = g.clone();
             g.depth[i] = z;
             bad.push(("depth", g));
         }
     }
-    for i in [surface_full, surface_tail] {
+    for i in [surface_full, surface_tail, surface_bottom] {
         for n in [Vec3::NAN, Vec3::new(0.0, f32::INFINITY, 0.0), Vec3::ZERO] {
             let mut g = g.clone();
             g.normal[i] = n;
