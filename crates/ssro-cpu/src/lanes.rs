@@ -201,30 +201,41 @@ pub fn visibility_band<T: Tally>(
         // The block's pixels, as indices into `out` (those of its lanes that exist).
         let lanes = (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows);
         let at = |l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
-        if lanes
-            .clone()
-            .all(|l| !(depth[first + at(l)] > ssro::NO_SURFACE))
-        {
-            // Background only (30% of the dragon's blocks): no set-up to make.
-            for l in lanes {
-                let k = at(l);
-                valid &= GBuffer::pixel_is_valid(depth[first + k], normals[first + k]);
-                out[k] = Visibility::NoSurface.code();
+        let planes = hiz.is_some();
+        let starts = if bw == BLOCK_W && rows == BAND {
+            // A whole block: its depths as one vector, for the sky test and the set-up.
+            let idx = block_pixels(x0 as u32, y0, c.width);
+            let z = gather::gather(depth, idx);
+            if z.simd_gt(F32s::splat(ssro::NO_SURFACE)).to_bitmask() == 0 {
+                // Background only (30% of the dragon's blocks): no set-up to make, and
+                // `GBuffer::pixel_is_valid` asks no more than the depth's check.
+                valid &= depth_ok(z).to_bitmask() == (1 << LANES) - 1;
+                for l in lanes {
+                    out[at(l)] = Visibility::NoSurface.code();
+                }
+                x0 += bw;
+                continue;
             }
-            x0 += bw;
-            continue;
-        }
-        let starts = Starts::of(
-            x0 as u32,
-            y0,
-            bw,
-            rows,
-            depth,
-            normals,
-            c,
-            rays,
-            hiz.is_some(),
-        );
+            if planes {
+                march_starts::<true>(x0 as u32, y0, idx, z, normals, c, rays)
+            } else {
+                march_starts::<false>(x0 as u32, y0, idx, z, normals, c, rays)
+            }
+        } else {
+            if lanes
+                .clone()
+                .all(|l| !(depth[first + at(l)] > ssro::NO_SURFACE))
+            {
+                for l in lanes {
+                    let k = at(l);
+                    valid &= GBuffer::pixel_is_valid(depth[first + k], normals[first + k]);
+                    out[k] = Visibility::NoSurface.code();
+                }
+                x0 += bw;
+                continue;
+            }
+            Starts::partial(x0 as u32, y0, bw, rows, depth, normals, c, rays, planes)
+        };
         valid &= starts.valid;
         let v = march_group(&starts, hiz, layers, c, rays, tally);
         for l in lanes {
@@ -261,14 +272,12 @@ struct Starts {
 
 impl Starts {
     /// The set-up of the block of `bw` columns from `x0` and `rows` rows from `y0`
-    /// (at most [`BLOCK_W`] and [`BAND`]), of the image whose depths and normals these
-    /// are: on the lanes ([`march_starts`]) for a whole block; for the image's last few
-    /// columns or rows one by one, by the scalar [`march_start`] and
-    /// [`cone_half_space`], and the lanes past them do not march. Without `planes` (no
-    /// skip) no lane has a [`SkipPlane`].
-    #[inline]
+    /// (at most [`BLOCK_W`] and [`BAND`]) at the image's right or bottom edge, of the
+    /// image whose depths and normals these are: one by one, by the scalar
+    /// [`march_start`] and [`cone_half_space`]; the lanes past them do not march.
+    /// Without `planes` (no skip) no lane has a [`SkipPlane`].
     #[allow(clippy::too_many_arguments)]
-    fn of(
+    fn partial(
         x0: u32,
         y0: u32,
         bw: usize,
@@ -279,13 +288,6 @@ impl Starts {
         rays: &RayTable,
         planes: bool,
     ) -> Self {
-        if bw == BLOCK_W && rows == BAND {
-            return if planes {
-                march_starts::<true>(x0, y0, depth, normals, c, rays)
-            } else {
-                march_starts::<false>(x0, y0, depth, normals, c, rays)
-            };
-        }
         let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
         let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
         let mut f = [[0.0f32; LANES]; 15];
@@ -784,10 +786,35 @@ impl<'a> SkipWindow<'a> {
     }
 }
 
+/// Each lane's column and row in its block.
+#[inline(always)]
+fn block_offsets() -> (I32s, I32s) {
+    (
+        I32s::new(std::array::from_fn(|l| (l % BLOCK_W) as i32)),
+        I32s::new(std::array::from_fn(|l| (l / BLOCK_W) as i32)),
+    )
+}
+
+/// The image indices of the pixels of the block from `(x0, y0)`, in an image `width`
+/// wide (below 2^31 / 3 for the normals' indices: at most 16384^2 pixels).
+#[inline(always)]
+fn block_pixels(x0: u32, y0: u32, width: u32) -> I32s {
+    let (dx, dy) = block_offsets();
+    (I32s::splat(y0 as i32) + dy) * I32s::splat(width as i32) + I32s::splat(x0 as i32) + dx
+}
+
+/// Lanes whose depth passes [`GBuffer::pixel_is_valid`]'s depth check: finite and not
+/// negative.
+#[inline(always)]
+fn depth_ok(z: F32s) -> F32s {
+    z.simd_ge(F32s::ZERO) & z.simd_lt(F32s::splat(f32::INFINITY))
+}
+
 /// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the block of pixels from
 /// `(x0, y0)` at once: every operation of the scalar functions, in their order, on the
 /// lanes (a test holds them equal bit for bit), but for those whose result is known
-/// exactly (below). `depth` and `normals` are the image's.
+/// exactly (below). `at` are the block's pixels' indices in the image ([`block_pixels`]),
+/// `z` their depths; `normals` are the image's.
 ///
 /// Of its 25 divisions and square roots, 5 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
@@ -795,7 +822,8 @@ impl<'a> SkipWindow<'a> {
 fn march_starts<const PLANES: bool>(
     x0: u32,
     y0: u32,
-    depth: &[f32],
+    at: I32s,
+    z: F32s,
     normals: &[Vec3],
     c: &SsroConstants,
     rays: &RayTable,
@@ -806,14 +834,7 @@ fn march_starts<const PLANES: bool>(
     let max0 = |v: F32s| v.simd_gt(zero).select(v, zero);
     let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
     let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
-    // Each lane's column and row in the block, and its pixel's index in the image.
-    let (dx_l, dy_l) = (
-        I32s::new(std::array::from_fn(|l| (l % BLOCK_W) as i32)),
-        I32s::new(std::array::from_fn(|l| (l / BLOCK_W) as i32)),
-    );
-    let w = I32s::splat(c.width as i32);
-    let at = (I32s::splat(y0 as i32) + dy_l) * w + I32s::splat(x0 as i32) + dx_l;
-    let z = gather::gather(depth, at);
+    let (dx_l, dy_l) = block_offsets();
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with
     let ux = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
@@ -830,8 +851,7 @@ fn march_starts<const PLANES: bool>(
     let inf = splat(f32::INFINITY);
     let finite = |v: F32s| v.abs().simd_lt(inf);
     let normal_ok = finite(nx) & finite(ny) & finite(nz) & len2.simd_gt(splat(1e-12));
-    let depth_ok = z.simd_ge(zero) & z.simd_lt(inf);
-    let valid = (depth_ok & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
+    let valid = (depth_ok(z) & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
     let r = one / len2.sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
     // v = (-p).normalize(), cos_a = n.v
