@@ -276,6 +276,8 @@ struct Row {
     pass_group_steps: u64,
     pass_window_tests: u64,
     pass_windows_skipped: u64,
+    pass_long_window_tests: u64,
+    pass_long_windows_skipped: u64,
     cpu_ns_per_tested_sample: f64,
     speedup_vs_reference: f64,
     gpu_vs_cpu_mismatch: Option<f64>,
@@ -425,6 +427,8 @@ fn row(
         pass_group_steps: work.group_steps,
         pass_window_tests: work.window_tests,
         pass_windows_skipped: work.windows_skipped,
+        pass_long_window_tests: work.long_window_tests,
+        pass_long_windows_skipped: work.long_windows_skipped,
         gpu_vs_cpu_mismatch: mismatch,
     })
 }

@@ -5,10 +5,11 @@
 //!
 //! A box is bounded by the tiles that hold it, rounded out to whole tiles, rather than by
 //! the 2 x 2 tiles of a coarser level that a min-depth pyramid reads. On the nave at step 4,
-//! 74% of the skip tests (all 16 lanes at once) pass this way. When the tiles replaced the
-//! pyramid, that was against 64% with the pyramid and 80% for the true minimum over each
-//! box, and the group steps fell from 3.07M to 2.33M a frame; the test is one gather
-//! instead of four.
+//! 74% of the skip tests (all 16 lanes at once, a row of 16 pixels) passed this way when
+//! the tiles replaced the pyramid, against 64% with the pyramid and 80% for the true
+//! minimum over each box, and the group steps fell from 3.07M to 2.33M a frame; the test
+//! is one gather instead of four. With the lanes in blocks of 4 x 4, 80% pass (before the
+//! long windows of `lanes::LONG_WINDOW` were added).
 //!
 //! The GPU pass builds the same tiles (`tiles_base` and `tiles_runs` in
 //! `shaders/ssro.wgsl`) and reads them in `skip_window`.
@@ -112,8 +113,9 @@ impl MinDepthTiles {
                     let prev = &prev[ty * tw..(ty + 1) * tw];
                     let oy = (ty + dj).min(th - 1);
                     let one = &one[oy * tw..(oy + 1) * tw];
+                    // Images fewer than `di` tiles wide have no such tile: all clamp.
                     let n = tw.saturating_sub(di);
-                    for ((o, &p), &q) in out[..n].iter_mut().zip(prev).zip(&one[di..]) {
+                    for ((o, &p), &q) in out[..n].iter_mut().zip(prev).zip(&one[di.min(tw)..]) {
                         *o = p.min(q);
                     }
                     for (o, &p) in out[n..].iter_mut().zip(&prev[n..]) {

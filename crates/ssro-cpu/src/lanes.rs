@@ -25,7 +25,8 @@
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
 //!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthTiles`])
-//!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches.
+//!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches; after
+//!   such a run, the next test covers [`LONG_WINDOW`] samples first.
 //!
 //! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
 //! set-up reads, not in a pass of its own; a band that fails it is handed back for
@@ -78,6 +79,13 @@ pub const LANES: usize = 8;
 /// Consecutive samples of each lane that one empty-space test covers (`SkipWindow`,
 /// [`ssro::SKIP_WINDOW`]).
 pub const WINDOW: u32 = ssro::SKIP_WINDOW;
+
+/// The samples of the test that follows one that passed: twice [`WINDOW`], on tiles sized
+/// for it ([`SkipTiles::coarse`]); where it fails, the [`WINDOW`] test follows at once.
+/// Median per-rep ratios to [`WINDOW`] tests alone: nave 0.91, cathedral 0.94-0.96,
+/// dragon 0.98-1.02; four times [`WINDOW`] after a long window passed gained about 1%
+/// more, within noise.
+pub const LONG_WINDOW: u32 = 2 * WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
 /// inserted in registers: when this was written, going through memory (`F32s::new` of an
@@ -174,7 +182,7 @@ pub fn visibility_band<T: Tally>(
     normals: &[Vec3],
     c: &SsroConstants,
     rays: &RayTable,
-    hiz: Option<&MinDepthTiles>,
+    hiz: Option<SkipTiles>,
     out: &mut [u8],
     tally: &mut T,
 ) -> bool {
@@ -193,7 +201,7 @@ pub fn visibility_band<T: Tally>(
         }
         return valid;
     }
-    let hiz = hiz.filter(|h| !h.is_empty());
+    let hiz = hiz.filter(|h| !h.fine.is_empty());
     let mut valid = true;
     let mut x0 = 0usize;
     while x0 < w {
@@ -373,7 +381,7 @@ impl Starts {
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
     st: &Starts,
-    hiz: Option<&MinDepthTiles>,
+    hiz: Option<SkipTiles>,
     layers: DepthLayers,
     c: &SsroConstants,
     rays: &RayTable,
@@ -417,7 +425,14 @@ fn march_group<T: Tally>(
         .map(|l| st.count[l])
         .max()
         .unwrap_or(0);
-    let window = hiz.and_then(|h| SkipWindow::new(st, h));
+    let window = hiz.and_then(|h| SkipWindow::new(st, h.fine, WINDOW));
+    let long = hiz
+        .and_then(|h| h.coarse)
+        .and_then(|t| SkipWindow::new(st, t, LONG_WINDOW));
+    // Whether the last test let its steps be skipped: then the next tries a long window
+    // first (empty space comes in long runs: on the nave 90% of the tests that pass
+    // follow one that passed).
+    let mut chained = false;
     let screen = Screen::new(st.p, c);
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
@@ -455,9 +470,26 @@ fn march_group<T: Tally>(
         live &= exists(i);
         if let Some(win) = &window {
             if i >= WINDOW && i.is_multiple_of(WINDOW) {
+                if let (true, Some(lw)) = (chained, &long) {
+                    let (pass, leave, read) = lw.test(st, s, count, c, i);
+                    let bits = live.to_bitmask();
+                    tally.window(read, bits & !pass == 0);
+                    tally.long_window(bits & !pass == 0);
+                    if bits & !pass == 0 {
+                        // As below, for LONG_WINDOW steps.
+                        live &= !leave;
+                        if live.to_bitmask() == 0 {
+                            break;
+                        }
+                        ahead = None;
+                        i += LONG_WINDOW;
+                        continue;
+                    }
+                }
                 let (pass, leave, read) = win.test(st, s, count, c, i);
                 let bits = live.to_bitmask();
                 tally.window(read, bits & !pass == 0);
+                chained = bits & !pass == 0;
                 if bits & !pass == 0 {
                     // No sample of any lane can block in steps i..i + WINDOW; the lanes whose
                     // march leaves the image there are done.
@@ -543,6 +575,15 @@ fn march_group<T: Tally>(
     result
 }
 
+/// The min-depth tiles of a frame that the march's empty-space tests read.
+#[derive(Clone, Copy, Debug)]
+pub struct SkipTiles<'a> {
+    /// Tiles that hold a window of [`WINDOW`] samples.
+    pub fine: &'a MinDepthTiles,
+    /// Tiles that hold a window of [`LONG_WINDOW`] samples, where the step allows.
+    pub coarse: Option<&'a MinDepthTiles>,
+}
+
 /// What the lanes' marches do, told as they do it: [`MarchWork`] counts it, `()`
 /// ignores it (its methods are empty).
 pub trait Tally: Default + Send {
@@ -556,6 +597,9 @@ pub trait Tally: Default + Send {
     /// and whether its steps were skipped.
     #[inline(always)]
     fn window(&mut self, _lanes: u32, _skipped: bool) {}
+    /// Of those, a test of [`LONG_WINDOW`] samples (also told as a `window`).
+    #[inline(always)]
+    fn long_window(&mut self, _skipped: bool) {}
     /// The sum of two tallies.
     fn merge(self, other: Self) -> Self;
 }
@@ -578,6 +622,10 @@ pub struct MarchWork {
     pub windows_skipped: u64,
     /// Tile minima read by those tests (one per reading lane).
     pub tile_reads: u64,
+    /// Of the empty-space tests, those of [`LONG_WINDOW`] samples.
+    pub long_window_tests: u64,
+    /// Of those, the ones whose steps were skipped.
+    pub long_windows_skipped: u64,
 }
 
 impl Tally for MarchWork {
@@ -595,8 +643,15 @@ impl Tally for MarchWork {
         self.windows_skipped += u64::from(skipped);
         self.tile_reads += u64::from(lanes.count_ones());
     }
+    #[inline(always)]
+    fn long_window(&mut self, skipped: bool) {
+        self.long_window_tests += 1;
+        self.long_windows_skipped += u64::from(skipped);
+    }
     fn merge(self, o: Self) -> Self {
         MarchWork {
+            long_window_tests: self.long_window_tests + o.long_window_tests,
+            long_windows_skipped: self.long_windows_skipped + o.long_windows_skipped,
             group_steps: self.group_steps + o.group_steps,
             depth_reads: self.depth_reads + o.depth_reads,
             window_tests: self.window_tests + o.window_tests,
@@ -711,6 +766,8 @@ impl Screen {
 /// arithmetic on the lanes), and whether the last of them that exists is outside the
 /// image (the march ends there).
 struct SkipWindow<'a> {
+    /// Samples per window.
+    samples: u32,
     /// The tiles' size as a power of two, their width in tiles, the values in one plane
     /// (one run size) and all planes' values ([`MinDepthTiles::layout`]).
     shift: i32,
@@ -721,12 +778,13 @@ struct SkipWindow<'a> {
 
 impl<'a> SkipWindow<'a> {
     /// `None` where a marching lane has no [`SkipPlane`].
-    fn new(st: &Starts, t: &'a MinDepthTiles) -> Option<Self> {
+    fn new(st: &Starts, t: &'a MinDepthTiles, samples: u32) -> Option<Self> {
         if st.march & !st.plane != 0 {
             return None;
         }
         let (shift, tiles_w, tiles_h, tiles) = t.layout();
         Some(SkipWindow {
+            samples,
             shift: shift as i32,
             tiles_w: tiles_w as i32,
             plane: (tiles_w * tiles_h) as i32,
@@ -751,7 +809,7 @@ impl<'a> SkipWindow<'a> {
         let first = splat(i as f32);
         let countf = count.round_float();
         let exist = first.simd_lt(countf);
-        let last = (first + splat((WINDOW - 1) as f32)).min(countf - one);
+        let last = (first + splat((self.samples - 1) as f32)).min(countf - one);
         // First and last positions, as the march computes them: the samples between lie
         // in their bounding box (positions are monotone).
         let [ax, ay] = sample_texels(first, s, st.d, st.j, c);

@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_band, Tally};
+use crate::lanes::{visibility_band, SkipTiles, Tally, LONG_WINDOW};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -102,7 +102,10 @@ pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap
 #[derive(Clone, Debug, Default)]
 pub struct CpuSsro {
     rays: Option<(ssro_core::Projection, ssro::RayTable)>,
+    /// The tiles of the march's empty-space tests and of its long ones
+    /// ([`crate::lanes::SkipTiles`]).
     hiz: MinDepthTiles,
+    hiz_long: MinDepthTiles,
     /// Skip empty space with the tiles (on by default; off measures the plain march).
     pub skip_empty: bool,
 }
@@ -161,7 +164,15 @@ impl CpuSsro {
         let hiz = match ssro::skip_tile_shift_for_step(constants.step_px) {
             Some(shift) if self.skip_empty => {
                 self.hiz.build(&g.depth, g.width, g.height, shift);
-                Some(&self.hiz)
+                let long = ssro::skip_span(LONG_WINDOW, constants.step_px);
+                let coarse = ssro::skip_tile_shift(long).map(|shift| {
+                    self.hiz_long.build(&g.depth, g.width, g.height, shift);
+                    &self.hiz_long
+                });
+                Some(SkipTiles {
+                    fine: &self.hiz,
+                    coarse,
+                })
             }
             _ => None,
         };

@@ -11,7 +11,7 @@ use ssro_core::ssro::{
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
 use ssro_cpu::hiz::{MinDepthTiles, SPAN};
-use ssro_cpu::lanes::{BAND, BLOCK_W, LANES};
+use ssro_cpu::lanes::{BAND, BLOCK_W, LANES, LONG_WINDOW};
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
 /// The core's scalar march over every pixel: the definition.
@@ -271,6 +271,43 @@ fn the_depth_bound_holds_samples_straight_behind_the_pixel_at_the_radius() {
     assert!(blocked > 1_000, "{blocked} blocked");
 }
 
+/// Images fewer tiles wide or high than the longest run (here 3 x 2 tiles of 8 px): the
+/// runs that would leave them are clamped, and every box is still bounded, exactly on the
+/// whole image.
+#[test]
+fn tiles_build_on_images_narrower_than_their_runs() {
+    let (w, h) = (20u32, 12u32);
+    let depth: Vec<f32> = (0..w * h).map(|i| 1.0 + (i * 7 % 13) as f32).collect();
+    let depth = &depth;
+    let mut tiles = MinDepthTiles::new();
+    tiles.build(depth, w, h, ssro::SKIP_MIN_SHIFT);
+    let truth = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        (y0..=y1)
+            .flat_map(|y| (x0..=x1).map(move |x| depth[(y * w + x) as usize]))
+            .fold(f32::MAX, f32::min)
+    };
+    for (x0, y0) in (0..h).flat_map(|y| (0..w).map(move |x| (x, y))) {
+        for (x1, y1) in (y0..h).flat_map(|y| (x0..w).map(move |x| (x, y))) {
+            let got = tiles
+                .min_over(x0, y0, x1, y1)
+                .expect("a box in 3 x 2 tiles");
+            assert!(got <= truth(x0, y0, x1, y1), "{x0} {y0} {x1} {y1}");
+        }
+    }
+    assert_eq!(
+        tiles.min_over(0, 0, w - 1, h - 1),
+        Some(truth(0, 0, w - 1, h - 1))
+    );
+    // And the pass on such a frame (it panicked there once) gives the scalar march's.
+    let b = builtin::scene("boxes").unwrap();
+    let cam = b.scene.default_camera(w, h).unwrap();
+    let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
+    let c = SsroConstants::new(&SsroParams::default(), &cam.projection()).unwrap();
+    let mut out = VisibilityMap::default();
+    CpuSsro::new().run(&g, &c, &mut out).unwrap();
+    assert_eq!(out.data, scalar(&g, &c));
+}
+
 #[test]
 fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     let (w, h) = (61u32, 37u32);
@@ -345,13 +382,19 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
     };
     for step in [1.0f32, 2.5, 4.0, 7.3, 12.0, 40.0] {
         let span = ssro::skip_window_span(step);
+        assert_eq!(span, ssro::skip_span(ssro::SKIP_WINDOW, step));
         let shift = ssro::skip_tile_shift(span).unwrap();
         assert_eq!(ssro::skip_tile_shift_for_step(step), Some(shift));
-        assert!(most_tiles(span, shift) <= SPAN, "step {step}: span {span}");
-        assert!(
-            shift == min_shift || most_tiles(span, shift - 1) > SPAN,
-            "step {step}"
-        );
+        // The long windows' tiles likewise.
+        let long = ssro::skip_span(LONG_WINDOW, step);
+        assert!(long > span, "step {step}");
+        for (span, shift) in [(span, shift), (long, ssro::skip_tile_shift(long).unwrap())] {
+            assert!(most_tiles(span, shift) <= SPAN, "step {step}: span {span}");
+            assert!(
+                shift == min_shift || most_tiles(span, shift - 1) > SPAN,
+                "step {step}"
+            );
+        }
     }
     assert_eq!(ssro::skip_tile_shift(10_000), None);
     // The same size again: the pass keeps its storage.
@@ -522,10 +565,21 @@ fn the_tallied_pass_counts_what_the_marches_read_and_changes_nothing() {
                 work.tile_reads <= work.window_tests * LANES as u64,
                 "{name}: {work:?}"
             );
+            assert!(
+                work.long_window_tests <= work.window_tests
+                    && work.long_windows_skipped
+                        <= work.long_window_tests.min(work.windows_skipped),
+                "{name}: {work:?}"
+            );
             if skip {
                 assert!(
                     work.windows_skipped > 0,
                     "{name}: nothing skipped: {work:?}"
+                );
+                // The long windows are tried, and let some steps be skipped.
+                assert!(
+                    work.long_windows_skipped > 0,
+                    "{name}: no long window skipped: {work:?}"
                 );
                 assert!(
                     work.depth_reads < plain.depth_reads && work.group_steps < plain.group_steps,
