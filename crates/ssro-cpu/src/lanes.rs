@@ -688,10 +688,10 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// `w` from pixel rays made by one multiply-add each (no division) and one multiply-add
 /// per product, and the test's two comparisons widened by a margin that covers the
 /// difference, so that every sample the exact test blocks passes the screen, and few
-/// others: on the nave 604,584 lanes pass it for 594,305 blocked, in 10% of the steps,
-/// and the exact test runs only on those steps (13%, 9% and 7% faster on the nave,
-/// cathedral and dragon than the exact test on every step: median ratios, rep by rep in
-/// one process).
+/// others: on the nave 604,584 lanes pass it for 594,305 blocked, in 7% of the steps
+/// (121,591 of 1,654,129), and the exact test runs only on those steps (13%, 9% and 7%
+/// faster on the nave, cathedral and dragon than the exact test on every step: median
+/// ratios, rep by rep in one process, when the lanes were rows of 16).
 ///
 /// The margin: the screen's pixel ray differs from the exact one by about `11 u |t|`
 /// (`u = 2^-24`, `t` the projection's `tx` or `ty`), so `w` differs by about
