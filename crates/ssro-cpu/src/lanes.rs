@@ -218,8 +218,8 @@ pub fn visibility_band<T: Tally>(
                 // Background only (30% of the dragon's blocks): no set-up to make, and
                 // `GBuffer::pixel_is_valid` asks no more than the depth's check.
                 valid &= depth_ok(z).to_bitmask() == (1 << LANES) - 1;
-                for l in lanes {
-                    out[at(l)] = Visibility::NoSurface.code();
+                for r in 0..BAND {
+                    out[r * w + x0..r * w + x0 + BLOCK_W].fill(Visibility::NoSurface.code());
                 }
                 x0 += bw;
                 continue;
@@ -245,9 +245,16 @@ pub fn visibility_band<T: Tally>(
             Starts::partial(x0 as u32, y0, bw, rows, depth, normals, c, rays, planes)
         };
         valid &= starts.valid;
-        let v = march_group(&starts, hiz, layers, c, rays, tally);
-        for l in lanes {
-            out[at(l)] = v[l].code();
+        let v = march_group(&starts, hiz, layers, c, rays, tally).map(Visibility::code);
+        if bw == BLOCK_W && rows == BAND {
+            // Row by row, BLOCK_W codes at a time.
+            for (r, codes) in v.chunks_exact(BLOCK_W).enumerate() {
+                out[r * w + x0..r * w + x0 + BLOCK_W].copy_from_slice(codes);
+            }
+        } else {
+            for l in lanes {
+                out[at(l)] = v[l];
+            }
         }
         x0 += bw;
     }
