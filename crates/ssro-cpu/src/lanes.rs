@@ -477,35 +477,30 @@ fn march_group<T: Tally>(
         live &= exists(i);
         if let Some(win) = &window {
             if i >= WINDOW && i.is_multiple_of(WINDOW) {
-                if let (true, Some(lw)) = (chained, &long) {
-                    let (pass, leave, read) = lw.test(st, s, count, c, i);
+                // After a test that passed, the long window first; then the usual one.
+                let first = if chained { long.as_ref() } else { None };
+                chained = false;
+                for w in first.into_iter().chain([win]) {
+                    let (pass, leave, read) = w.test(st, s, count, c, i);
                     let bits = live.to_bitmask();
                     tally.window(read, bits & !pass == 0);
-                    tally.long_window(bits & !pass == 0);
+                    if w.samples == LONG_WINDOW {
+                        tally.long_window(bits & !pass == 0);
+                    }
                     if bits & !pass == 0 {
-                        // As below, for LONG_WINDOW steps.
+                        // No sample of any lane can block in steps i..i + w.samples; the
+                        // lanes whose march leaves the image there are done.
                         live &= !leave;
-                        if live.to_bitmask() == 0 {
-                            break;
-                        }
-                        ahead = None;
-                        i += LONG_WINDOW;
-                        continue;
+                        i += w.samples;
+                        chained = true;
+                        break;
                     }
                 }
-                let (pass, leave, read) = win.test(st, s, count, c, i);
-                let bits = live.to_bitmask();
-                tally.window(read, bits & !pass == 0);
-                chained = bits & !pass == 0;
-                if bits & !pass == 0 {
-                    // No sample of any lane can block in steps i..i + WINDOW; the lanes whose
-                    // march leaves the image there are done.
-                    live &= !leave;
+                if chained {
                     if live.to_bitmask() == 0 {
                         break;
                     }
                     ahead = None;
-                    i += WINDOW;
                     continue;
                 }
             }
