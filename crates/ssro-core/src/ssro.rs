@@ -526,11 +526,11 @@ pub const SKIP_MIN_SHIFT: u32 = 3;
 /// The largest min-depth tiles, as a power of two (256 px), for steps up to about 146 px.
 pub const SKIP_MAX_SHIFT: u32 = 8;
 
-/// The largest difference between the texel columns (or rows) of `samples` (at least 1)
-/// consecutive samples of a march at `step_px`: their positions differ by at most
+/// The largest difference between the texel columns (or rows) of `samples` consecutive
+/// samples of a march at `step_px`: their positions differ by at most
 /// `(samples - 1) step_px` along an axis, and their floors by at most one more.
 pub fn skip_span(samples: u32, step_px: f32) -> u32 {
-    ((samples - 1) as f32 * step_px).ceil() as u32 + 1
+    (samples.saturating_sub(1) as f32 * step_px).ceil() as u32 + 1
 }
 
 /// [`skip_span`] of [`SKIP_WINDOW`] samples.

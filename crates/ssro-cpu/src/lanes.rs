@@ -81,7 +81,7 @@ pub const LANES: usize = 8;
 pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 
 /// The samples of the test that follows one that passed: twice [`WINDOW`], on tiles sized
-/// for it ([`SkipTiles::coarse`]); where it fails, the [`WINDOW`] test follows at once.
+/// for it ([`SkipTiles::long`]); where it fails, the [`WINDOW`] test follows at once.
 /// Median per-rep ratios to [`WINDOW`] tests alone: nave 0.91, cathedral 0.94-0.96,
 /// dragon 0.98-1.02; four times [`WINDOW`] after a long window passed gained about 1%
 /// more, within noise.
@@ -201,7 +201,7 @@ pub fn visibility_band<T: Tally>(
         }
         return valid;
     }
-    let hiz = hiz.filter(|h| !h.fine.is_empty());
+    let hiz = hiz.filter(|h| !h.window.is_empty());
     let mut valid = true;
     let mut x0 = 0usize;
     while x0 < w {
@@ -383,7 +383,9 @@ impl Starts {
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
-/// none of them can block, in any lane, those steps are not taken.
+/// none of them can block, in any lane, those steps are not taken. After such a skip the
+/// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
+/// that fails.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
@@ -432,9 +434,9 @@ fn march_group<T: Tally>(
         .map(|l| st.count[l])
         .max()
         .unwrap_or(0);
-    let window = hiz.and_then(|h| SkipWindow::new(st, h.fine, WINDOW));
+    let window = hiz.and_then(|h| SkipWindow::new(st, h.window, WINDOW));
     let long = hiz
-        .and_then(|h| h.coarse)
+        .and_then(|h| h.long)
         .and_then(|t| SkipWindow::new(st, t, LONG_WINDOW));
     // Whether the last test let its steps be skipped: then the next tries a long window
     // first (empty space comes in long runs: on the nave 90% of the tests that pass
@@ -581,9 +583,9 @@ fn march_group<T: Tally>(
 #[derive(Clone, Copy, Debug)]
 pub struct SkipTiles<'a> {
     /// Tiles that hold a window of [`WINDOW`] samples.
-    pub fine: &'a MinDepthTiles,
+    pub window: &'a MinDepthTiles,
     /// Tiles that hold a window of [`LONG_WINDOW`] samples, where the step allows.
-    pub coarse: Option<&'a MinDepthTiles>,
+    pub long: Option<&'a MinDepthTiles>,
 }
 
 /// What the lanes' marches do, told as they do it: [`MarchWork`] counts it, `()`

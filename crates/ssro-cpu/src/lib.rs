@@ -16,8 +16,8 @@
 //! - [`reference_visibility`]: the ground truth, every surface pixel's reflection ray
 //!   traced through the BVH with `tmax` = the occlusion radius, any hit.
 //!
-//! Work is split by bands of rows so that both cores stay busy; buffers are flat and nothing is
-//! allocated per pixel.
+//! Work is split by bands of rows so that both cores stay busy; buffers are flat and
+//! nothing is allocated per pixel.
 
 mod bvh;
 pub mod hiz;

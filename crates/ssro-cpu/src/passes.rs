@@ -164,14 +164,14 @@ impl CpuSsro {
         let hiz = match ssro::skip_tile_shift_for_step(constants.step_px) {
             Some(shift) if self.skip_empty => {
                 self.hiz.build(&g.depth, g.width, g.height, shift);
-                let long = ssro::skip_span(LONG_WINDOW, constants.step_px);
-                let coarse = ssro::skip_tile_shift(long).map(|shift| {
+                let span = ssro::skip_span(LONG_WINDOW, constants.step_px);
+                let long = ssro::skip_tile_shift(span).map(|shift| {
                     self.hiz_long.build(&g.depth, g.width, g.height, shift);
                     &self.hiz_long
                 });
                 Some(SkipTiles {
-                    fine: &self.hiz,
-                    coarse,
+                    window: &self.hiz,
+                    long,
                 })
             }
             _ => None,
