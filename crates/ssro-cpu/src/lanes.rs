@@ -69,7 +69,7 @@ use crate::hiz::{MinDepthTiles, SPAN};
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
 /// this project's AVX-512 machine the 16-lane build (blocks of 4 x 4) beat the 8-lane one
 /// for x86-64-v3 (4 x 2): best minimum of 5 alternated runs, nave 38.8 vs 55.2 ms,
-/// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2.
+/// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2 (before the long windows).
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
@@ -171,7 +171,8 @@ pub const BAND: usize = LANES / BLOCK_W;
 /// (the same code as without counting).
 ///
 /// Returns whether every pixel of the band passed [`GBuffer::pixel_is_valid`], checked on
-/// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own).
+/// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own, when
+/// the lanes were rows of 16).
 /// Where one did not, the band's codes mean nothing and [`GBuffer::validate_pixels`]
 /// says what is wrong.
 #[must_use = "a band whose pixels failed the check holds no verdicts"]
@@ -303,8 +304,7 @@ impl Starts {
         rays: &RayTable,
         planes: bool,
     ) -> Self {
-        let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
-        let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
+        let (x, y) = block_xy(x0, y0);
         let mut f = [[0.0f32; LANES]; 15];
         let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface; LANES];
@@ -411,7 +411,7 @@ fn march_group<T: Tally>(
     // Without slabs or a second layer no sample has a known back ([`passes_behind`] is
     // `false`): every blocking sample decides, all lanes of a step at once, without the
     // lane-by-lane loop (2.7% faster on the nave, 3.8% on the dragon, no change on the
-    // cathedral: median ratios, rep by rep in one process).
+    // cathedral: median ratios, rep by rep in one process, when the lanes were rows of 16).
     let backs = second.is_some() || ssro::has_slabs(c);
     let splat = F32s::splat;
     let (zero, half) = (splat(0.0), splat(0.5));
@@ -857,6 +857,15 @@ fn block_offsets() -> (I32s, I32s) {
     )
 }
 
+/// Each lane's pixel column and row in the block from `(x0, y0)`.
+#[inline(always)]
+fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
+    (
+        std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32),
+        std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32),
+    )
+}
+
 /// The image indices of the pixels of the block from `(x0, y0)`, in an image `width`
 /// wide (below 2^31 / 3 for the normals' indices: at most 16384^2 pixels).
 #[inline(always)]
@@ -894,8 +903,7 @@ fn march_starts<const PLANES: bool>(
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
     let max0 = |v: F32s| v.simd_gt(zero).select(v, zero);
-    let x: [u32; LANES] = std::array::from_fn(|l| x0 + (l % BLOCK_W) as u32);
-    let y: [u32; LANES] = std::array::from_fn(|l| y0 + (l / BLOCK_W) as u32);
+    let (x, y) = block_xy(x0, y0);
     let (dx_l, dy_l) = block_offsets();
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with
