@@ -68,9 +68,15 @@ fn pixel_center_ndc(x: u32, y: u32, proj: Projection) -> vec2<f32> {
     return vec2<f32>(u, v);
 }
 
-fn reconstruct(x: u32, y: u32, z: f32, proj: Projection) -> vec3<f32> {
+// PixelRays::ray of a Projection: the view ray of pixel (x, y) at depth 1.
+fn pixel_ray(x: u32, y: u32, proj: Projection) -> vec2<f32> {
     let uv = pixel_center_ndc(x, y, proj);
-    return vec3<f32>(uv.x * proj.tx * z, uv.y * proj.ty * z, -z);
+    return vec2<f32>(uv.x * proj.tx, uv.y * proj.ty);
+}
+
+fn reconstruct(x: u32, y: u32, z: f32, proj: Projection) -> vec3<f32> {
+    let q = pixel_ray(x, y, proj);
+    return vec3<f32>(q.x * z, q.y * z, -z);
 }
 
 fn project(p: vec3<f32>, proj: Projection) -> vec2<f32> {
@@ -93,14 +99,14 @@ fn reflection_dir(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
 }
 
 // Option<Vec2> as vec3: xy the unit direction, z = 1 when it exists, 0 for None.
-fn march_direction(p: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
-    let z = -p.z;
-    let d = vec2<f32>(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z));
+// q is the point's pixel ray (pixel_ray).
+fn march_direction(q: vec2<f32>, n: vec3<f32>) -> vec3<f32> {
+    let d = vec2<f32>(n.x + n.z * q.x, -(n.y + n.z * q.y));
     let len = length(d);
     if (len < MIN_MARCH_DIR) {
         return vec3<f32>(0.0, 0.0, 0.0);
     }
-    return vec3<f32>(d / len, 1.0);
+    return vec3<f32>(d * (1.0 / len), 1.0);
 }
 
 // Threshold as vec2: x the kind (THRESHOLD_*), y = cos_t for THRESHOLD_TEST.
@@ -136,7 +142,7 @@ fn start_offset(x: u32, y: u32, c: SsroConstants) -> f32 {
 }
 
 // ssro_core::ssro::march_limit: samples of the march that can lie within the radius.
-fn march_limit(p: vec3<f32>, d: vec2<f32>, j: f32, c: SsroConstants) -> u32 {
+fn march_limit(p: vec3<f32>, q: vec2<f32>, d: vec2<f32>, j: f32, c: SsroConstants) -> u32 {
     let len = length(p);
     let sin_delta = c.radius / len;
     if (!(sin_delta < 1.0)) {
@@ -147,8 +153,8 @@ fn march_limit(p: vec3<f32>, d: vec2<f32>, j: f32, c: SsroConstants) -> u32 {
     if (!(cos_lim > 0.0)) {
         return c.max_samples;
     }
-    let x0 = p / -p.z;
-    let e = vec3<f32>(2.0 * d.x * c.tx / f32(c.width), -2.0 * d.y * c.ty / f32(c.height), 0.0);
+    let x0 = vec3<f32>(q, -1.0);
+    let e = vec3<f32>(d.x * (2.0 * c.tx / f32(c.width)), d.y * (-2.0 * c.ty / f32(c.height)), 0.0);
     let a = dot(x0, x0);
     let b = dot(x0, e);
     let ee = dot(e, e);
@@ -177,6 +183,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     }
     let proj = constants_projection(c);
     let p = reconstruct(x, y, z, proj);
+    let q = pixel_ray(x, y, proj);
     let n = normalize(normal);
     let cos_a = dot(n, normalize(-p));
     let threshold = blocking_threshold(cos_a, c);
@@ -187,14 +194,14 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         return VIS_VISIBLE;
     }
     let cos_t = threshold.y;
-    let dir = march_direction(p, n);
+    let dir = march_direction(q, n);
     if (dir.z == 0.0) {
         return VIS_VISIBLE;
     }
     let d = dir.xy;
     let s = vec2<f32>(f32(x) + 0.5, f32(y) + 0.5);
     let j = start_offset(x, y, c);
-    let count = march_limit(p, d, j, c);
+    let count = march_limit(p, q, d, j, c);
     // ssro_cpu::lanes: every SKIP_WINDOW-th sample a pass with min-depth tiles may skip
     // the next SKIP_WINDOW, which cannot block (the same results).
     var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
@@ -305,7 +312,7 @@ fn cone_half_space(p: vec3<f32>, n: vec3<f32>, cos_t: f32, radius: f32) -> SkipP
     if (!(tl > 1e-6)) {
         return none;
     }
-    let tu = t / tl;
+    let tu = t * (1.0 / tl);
     let sin_t = sqrt(max(1.0 - cos_t * cos_t, 0.0));
     let cos_w = cos_t * SKIP_COS - sin_t * SKIP_SIN;
     let sin_w = sin_t * SKIP_COS + cos_t * SKIP_SIN;

@@ -101,22 +101,32 @@ pub fn reflection_dir(p: Vec3, n: Vec3) -> Vec3 {
     2.0 * n.dot(v) * n - v
 }
 
-/// Unit screen direction `d` of the march from pixel position `p` with normal `n`: the
-/// direction of `J n` (see [`projection_jacobian`]), which for `n.v > 0` is the screen
-/// direction of the reflection ray. `None` when it is shorter than [`MIN_MARCH_DIR`]
-/// (the reflection heads back to the eye).
+/// The pixel ray through view-space point `p`, `(p.x, p.y) / -p.z`: the point of the
+/// image plane `z = -1` on `p`'s view ray. For `p` = [`reconstruct`]`(x, y, z)` it is, up
+/// to rounding, the [`PixelRays::ray`] of pixel `(x, y)` that `reconstruct` scales by `z`;
+/// the march takes that ray itself, exact, rather than divide it back out of `p`.
+#[inline]
+pub fn image_plane(p: Vec3) -> Vec2 {
+    Vec2::new(p.x, p.y) / -p.z
+}
+
+/// Unit screen direction `d` of the march from a point with pixel ray `q` (its
+/// [`image_plane`] point, [`PixelRays::ray`] of its pixel) and normal `n`: the direction
+/// of `J n` (see [`projection_jacobian`]), which for `n.v > 0` is the screen direction of
+/// the reflection ray. `None` when it is shorter than [`MIN_MARCH_DIR`] (the reflection
+/// heads back to the eye).
 ///
 /// `J n` is computed without its common factor `f/z`, so the length compared with the
-/// threshold is dimensionless: `|(nx + nz px/z, -(ny + nz py/z))|`.
+/// threshold is dimensionless: `|(nx + nz qx, -(ny + nz qy))|`. Written in `q`
+/// (`px / z = qx`) and normalized by one reciprocal, it needs one division, not four.
 #[inline]
-pub fn march_direction(p: Vec3, n: Vec3) -> Option<Vec2> {
-    let z = -p.z;
-    let d = Vec2::new(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z));
+pub fn march_direction(q: Vec2, n: Vec3) -> Option<Vec2> {
+    let d = Vec2::new(n.x + n.z * q.x, -(n.y + n.z * q.y));
     let len = d.length();
     if len < MIN_MARCH_DIR {
         None
     } else {
-        Some(d / len)
+        Some(d * (1.0 / len))
     }
 }
 
@@ -190,7 +200,8 @@ pub fn start_offset(x: u32, y: u32, c: &SsroConstants) -> f32 {
 }
 
 /// How many samples of pixel `p`'s march along `d` (unit, pixels) can lie within the
-/// occlusion radius: `max_samples`, or fewer when the radius is finite.
+/// occlusion radius: `max_samples`, or fewer when the radius is finite. `q` is `p`'s
+/// pixel ray, as [`march_direction`] takes it.
 ///
 /// Every point within `R` of `P` is seen from the eye within the cone of half-angle
 /// `delta = asin(R / |P|)` around `P`. Along the march line the angle between the view
@@ -199,7 +210,7 @@ pub fn start_offset(x: u32, y: u32, c: &SsroConstants) -> f32 {
 /// sample can block. The bound is solved per pixel as a quadratic in `t` in the image
 /// plane, so the march itself pays nothing; it changes no result.
 #[inline]
-pub fn march_limit(p: Vec3, d: Vec2, j: f32, c: &SsroConstants) -> u32 {
+pub fn march_limit(p: Vec3, q: Vec2, d: Vec2, j: f32, c: &SsroConstants) -> u32 {
     let len = p.length();
     let sin_delta = c.radius / len;
     if !(sin_delta < 1.0) {
@@ -211,11 +222,12 @@ pub fn march_limit(p: Vec3, d: Vec2, j: f32, c: &SsroConstants) -> u32 {
     if !(cos_lim > 0.0) {
         return c.max_samples;
     }
-    // Image-plane (z = -1) point of P and the change of the view ray per pixel along d.
-    let x0 = p / -p.z;
+    // Image-plane (z = -1) point of P and the change of the view ray per pixel along d
+    // (per pixel, the ray moves by 2 tx / W across and -2 ty / H down).
+    let x0 = Vec3::new(q.x, q.y, -1.0);
     let e = Vec3::new(
-        2.0 * d.x * c.tx / c.width as f32,
-        -2.0 * d.y * c.ty / c.height as f32,
+        d.x * (2.0 * c.tx / c.width as f32),
+        d.y * (-2.0 * c.ty / c.height as f32),
         0.0,
     );
     let (a, b, ee) = (x0.dot(x0), x0.dot(e), e.dot(e));
@@ -430,6 +442,7 @@ pub fn march_start<R: PixelRays, O: MarchObserver>(
         return Err(Visibility::NoSurface);
     }
     let p = reconstruct_with(rays, x, y, z);
+    let q = rays.ray(x, y);
     let n = normal.normalize();
     let cos_a = n.dot((-p).normalize());
     obs.start(cos_a);
@@ -438,14 +451,14 @@ pub fn march_start<R: PixelRays, O: MarchObserver>(
         Threshold::Visible => return Err(Visibility::Visible),
         Threshold::Test(t) => t,
     };
-    let Some(d) = march_direction(p, n) else {
+    let Some(d) = march_direction(q, n) else {
         obs.direction(0.0, 0);
         return Err(Visibility::Visible);
     };
     let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
     let j = start_offset(x, y, c);
-    let count = march_limit(p, d, j, c);
-    obs.direction(raw_march_length(p, n), count);
+    let count = march_limit(p, q, d, j, c);
+    obs.direction(raw_march_length(q, n), count);
     Ok(MarchStart {
         p,
         n,
@@ -594,7 +607,7 @@ pub fn cone_half_space(p: Vec3, n: Vec3, cos_t: f32, radius: f32) -> Option<Skip
     if !(tl > 1e-6) {
         return None;
     }
-    let t = t / tl;
+    let t = t * (1.0 / tl);
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let (se, ce) = (SKIP_SIN, SKIP_COS);
     let cos_w = cos_t * ce - sin_t * se;
@@ -763,9 +776,8 @@ pub fn exit_distance(p: Vec3, r: Vec3, d: Vec2, t: f32, proj: &Projection) -> f3
 
 /// The length [`march_direction`] compares with [`MIN_MARCH_DIR`].
 #[inline(always)]
-fn raw_march_length(p: Vec3, n: Vec3) -> f32 {
-    let z = -p.z;
-    Vec2::new(n.x + n.z * p.x / z, -(n.y + n.z * p.y / z)).length()
+fn raw_march_length(q: Vec2, n: Vec3) -> f32 {
+    Vec2::new(n.x + n.z * q.x, -(n.y + n.z * q.y)).length()
 }
 
 /// What one march did, for the benchmark's per-sample costs.

@@ -91,7 +91,7 @@ fn march_direction_is_the_screen_direction_of_the_reflection_ray() {
         if n.dot((-p).normalize()) <= 0.05 {
             continue;
         }
-        let Some(d) = march_direction(p, n) else {
+        let Some(d) = march_direction(image_plane(p), n) else {
             continue;
         };
         let r = reflection_dir(p, n);
@@ -400,7 +400,7 @@ fn a_sample_at_the_own_pixel_or_without_surface_never_blocks() {
     .unwrap();
     let p = reconstruct(0, 8, 5.0, &proj);
     assert!(
-        march_direction(p, g.normal[i0]).unwrap().x > 0.9,
+        march_direction(image_plane(p), g.normal[i0]).unwrap().x > 0.9,
         "marches right"
     );
     assert_eq!(
@@ -453,7 +453,7 @@ fn the_march_limit_never_cuts_a_sample_that_could_lie_within_the_radius() {
         let ang = rng.range(0.0, std::f32::consts::TAU);
         let d = glam::Vec2::new(ang.cos(), ang.sin());
         let j = rng.range(1e-3, 1.0);
-        let n = march_limit(p, d, j, &c);
+        let n = march_limit(p, proj.ray(x, y), d, j, &c);
         if n >= c.max_samples {
             continue;
         }
@@ -608,7 +608,7 @@ fn exit_distance_measures_along_the_ray() {
         if n.dot((-p).normalize()) < 0.1 {
             continue;
         }
-        let (r, Some(d)) = (reflection_dir(p, n), march_direction(p, n)) else {
+        let (r, Some(d)) = (reflection_dir(p, n), march_direction(image_plane(p), n)) else {
             continue;
         };
         // Walk l along the ray, project, and recover l from the screen distance.
@@ -659,12 +659,7 @@ fn the_clamp_edge_policy_continues_the_border_beyond_the_image() {
         .unwrap();
         visibility(13, 8, &g.depth, g.normal[i0], &c)
     };
-    assert!(
-        march_direction(reconstruct(13, 8, 5.0, &proj), g.normal[i0])
-            .unwrap()
-            .x
-            > 0.9
-    );
+    assert!(march_direction(proj.ray(13, 8), g.normal[i0]).unwrap().x > 0.9);
     assert_eq!(at(ssro_core::EdgePolicy::Visible), Visibility::Visible);
     assert_eq!(at(ssro_core::EdgePolicy::Clamp), Visibility::Occluded);
 }

@@ -246,7 +246,7 @@ pub fn visibility_band<T: Tally>(
             Starts::partial(x0 as u32, y0, bw, rows, depth, normals, c, rays, planes)
         };
         valid &= starts.valid;
-        let v = march_group(&starts, hiz, layers, c, rays, tally).map(Visibility::code);
+        let v = march_group(&starts, hiz, layers, c, rays, tally);
         if bw == BLOCK_W && rows == BAND {
             // Row by row, BLOCK_W codes at a time.
             for (r, codes) in v.chunks_exact(BLOCK_W).enumerate() {
@@ -273,10 +273,12 @@ struct Starts {
     cos_t: F32s,
     d: [F32s; 2],
     j: F32s,
-    count: [u32; LANES],
-    /// Bits of the lanes that march; the others' verdict is in `verdict`.
+    /// Samples to visit at most, as `u32` bits.
+    count: I32s,
+    /// Bits of the lanes that march; the others' verdict is in `verdict`, as
+    /// [`Visibility::code`]s.
     march: u32,
-    verdict: [Visibility; LANES],
+    verdict: I32s,
     /// The [`SkipPlane`] `m`, `limit` and `far`, for the lanes in the bits of `plane`.
     m: [F32s; 3],
     limit: F32s,
@@ -306,18 +308,18 @@ impl Starts {
     ) -> Self {
         let (x, y) = block_xy(x0, y0);
         let mut f = [[0.0f32; LANES]; 15];
-        let (mut count, mut march, mut plane) = ([0u32; LANES], 0u32, 0u32);
-        let mut verdict = [Visibility::NoSurface; LANES];
+        let (mut count, mut march, mut plane) = ([0i32; LANES], 0u32, 0u32);
+        let mut verdict = [Visibility::NoSurface.code() as i32; LANES];
         let mut valid = true;
         for l in (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows) {
             let k = (y[l] * c.width + x[l]) as usize;
             let (z, nrm) = (depth[k], normals[k]);
             valid &= GBuffer::pixel_is_valid(z, nrm);
             match march_start(x[l], y[l], z, nrm, c, rays, &mut ()) {
-                Err(v) => verdict[l] = v,
+                Err(v) => verdict[l] = v.code() as i32,
                 Ok(m) => {
                     march |= 1 << l;
-                    count[l] = m.count;
+                    count[l] = m.count as i32;
                     let v = [m.p.x, m.p.y, m.p.z, m.n.x, m.n.y, m.n.z, m.cos_t];
                     let v2 = [m.d.x, m.d.y, m.j];
                     for (k, v) in v.into_iter().chain(v2).enumerate() {
@@ -343,9 +345,9 @@ impl Starts {
             cos_t: v[6],
             d: [v[7], v[8]],
             j: v[9],
-            count,
+            count: I32s::new(count),
             march,
-            verdict,
+            verdict: I32s::new(verdict),
             m: [v[10], v[11], v[12]],
             limit: v[13],
             far: v[14],
@@ -364,7 +366,7 @@ impl Starts {
             d: Vec2::new(at(self.d[0]), at(self.d[1])),
             s: Vec2::new(self.x[l] as f32 + 0.5, self.y[l] as f32 + 0.5),
             j: at(self.j),
-            count: self.count[l],
+            count: self.count.to_array()[l] as u32,
         }
     }
 }
@@ -395,16 +397,12 @@ fn march_group<T: Tally>(
     c: &SsroConstants,
     rays: &RayTable,
     tally: &mut T,
-) -> [Visibility; LANES] {
-    let mut result = st.verdict;
+) -> [u8; LANES] {
     if st.march == 0 {
-        return result;
+        return codes_of(st.verdict);
     }
-    for (l, r) in result.iter_mut().enumerate() {
-        if st.march >> l & 1 != 0 {
-            *r = Visibility::Visible;
-        }
-    }
+    // Bits of the marching lanes found occluded; the others that march are visible.
+    let mut occluded = 0u32;
     let w = c.width;
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
@@ -428,12 +426,12 @@ fn march_group<T: Tally>(
     let nz_neg = -nz;
     let (radius, cos_t) = (splat(c.radius), st.cos_t);
     let wi = I32s::splat(w as i32);
-    let count = I32s::new(st.count.map(|n| n as i32));
-    let ends = (0..LANES)
-        .filter(|l| st.march >> l & 1 != 0)
-        .map(|l| st.count[l])
-        .max()
-        .unwrap_or(0);
+    let count = st.count;
+    let ends = lanes_in(st.march)
+        .select(count, I32s::ZERO)
+        .to_array()
+        .into_iter()
+        .fold(0u32, |m, n| m.max(n as u32));
     let window = hiz.and_then(|h| SkipWindow::new(st, h.window, WINDOW));
     let long = hiz
         .and_then(|h| h.long)
@@ -444,9 +442,7 @@ fn march_group<T: Tally>(
     let mut chained = false;
     let screen = Screen::new(st.p, c);
     // Lanes still marching, as a mask.
-    let mut live: F32s = wide::bytemuck::cast(I32s::new(std::array::from_fn(|l| {
-        -((st.march >> l & 1) as i32)
-    })));
+    let mut live: F32s = wide::bytemuck::cast(lanes_in(st.march));
     // The texels of step `i`, read for the lanes in `mask` whose samples are inside the
     // image, and which lanes' samples are inside.
     let fetch = |i: u32, mask: F32s| {
@@ -553,11 +549,7 @@ fn march_group<T: Tally>(
         let hit = may & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
         let mut blocked = hit.to_bitmask();
         if !backs {
-            for (l, r) in result.iter_mut().enumerate() {
-                if blocked >> l & 1 != 0 {
-                    *r = Visibility::Occluded;
-                }
-            }
+            occluded |= blocked;
             live &= !hit;
         } else {
             // A lane's blocking sample decides, unless the ray passes behind it.
@@ -569,14 +561,15 @@ fn march_group<T: Tally>(
                 let m = st.lane(l);
                 let t = texel.to_array()[l] as usize;
                 if !passes_behind(&m, z.to_array()[l], t, second, c, at, &mut ()) {
-                    result[l] = Visibility::Occluded;
+                    occluded |= 1 << l;
                     live &= lane.simd_ne(splat(l as f32));
                 }
             }
         }
         i += 1;
     }
-    result
+    let marched = lanes_in(occluded).select(code(Visibility::Occluded), code(Visibility::Visible));
+    codes_of(lanes_in(st.march).select(marched, st.verdict))
 }
 
 /// The min-depth tiles of a frame that the march's empty-space tests read.
@@ -848,6 +841,25 @@ impl<'a> SkipWindow<'a> {
     }
 }
 
+/// The lanes whose bits are set in `bits`, as a mask.
+#[inline(always)]
+fn lanes_in(bits: u32) -> I32s {
+    let bit = I32s::new(std::array::from_fn(|l| 1 << l));
+    (I32s::splat(bits as i32) & bit).simd_eq(bit)
+}
+
+/// `v`'s [`Visibility::code`] on every lane.
+#[inline(always)]
+fn code(v: Visibility) -> I32s {
+    I32s::splat(i32::from(v.code()))
+}
+
+/// The lanes' codes (each below 256) as bytes.
+#[inline(always)]
+fn codes_of(v: I32s) -> [u8; LANES] {
+    v.to_array().map(|c| c as u8)
+}
+
 /// Each lane's column and row in its block.
 #[inline(always)]
 fn block_offsets() -> (I32s, I32s) {
@@ -887,7 +899,7 @@ fn depth_ok(z: F32s) -> F32s {
 /// exactly (below). `at` are the block's pixels' indices in the image ([`block_pixels`]),
 /// `z` their depths; `normals` are the image's.
 ///
-/// Of its 25 divisions and square roots, 5 are the plane's: without the skip
+/// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
 #[inline]
 fn march_starts<const PLANES: bool>(
@@ -910,6 +922,8 @@ fn march_starts<const PLANES: bool>(
     let ux = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
     let vy = gather::gather(rays.rows(), I32s::splat(y0 as i32) + dy_l);
     let (px, py, pz) = (ux * z, vy * z, -z);
+    // The pixel rays, `q` of `march_direction` and `march_limit`.
+    let (qx, qy) = (ux, vy);
     // n = normal.normalize()
     let flat: &[f32] = wide::bytemuck::cast_slice(normals);
     let xyz = at * I32s::splat(3);
@@ -924,9 +938,11 @@ fn march_starts<const PLANES: bool>(
     let valid = (depth_ok(z) & (!surface | normal_ok)).to_bitmask() == (1 << LANES) - 1;
     let r = one / len2.sqrt();
     let (nx, ny, nz) = (nx * r, ny * r, nz * r);
-    // v = (-p).normalize(), cos_a = n.v
+    // v = (-p).normalize(), cos_a = n.v; `|-p|` is `|p|` bit for bit (the same
+    // squares), march_limit's `len`.
+    let len = (px * px + py * py + pz * pz).sqrt();
     let (vx, vy, vz) = (-px, -py, -pz);
-    let r = one / (vx * vx + vy * vy + vz * vz).sqrt();
+    let r = one / len;
     let (vx, vy, vz) = (vx * r, vy * r, vz * r);
     let cos_a = nx * vx + ny * vy + nz * vz;
     // blocking_threshold
@@ -936,28 +952,27 @@ fn march_starts<const PLANES: bool>(
     let cos_t = cos_a * splat(c.cos_bias) + sin_a * splat(c.sin_bias);
     // march_direction
     let zz = -pz;
-    let dx = nx + nz * px / zz;
-    let dy = -(ny + nz * py / zz);
+    let dx = nx + nz * qx;
+    let dy = -(ny + nz * qy);
     let dlen = (dx * dx + dy * dy).sqrt();
     let no_dir = dlen.simd_lt(splat(ssro::MIN_MARCH_DIR));
-    let (dx, dy) = (dx / dlen, dy / dlen);
+    let r = one / dlen;
+    let (dx, dy) = (dx * r, dy * r);
     // start_offset (integer hashing: per pixel)
     let j = lanes_of(std::array::from_fn(|l| ssro::start_offset(x[l], y[l], c)));
     // march_limit
-    let len = (px * px + py * py + pz * pz).sqrt();
     let sin_delta = splat(c.radius) / len;
     let mut unbounded = !sin_delta.simd_lt(one);
     let cos_delta = (one - sin_delta * sin_delta).sqrt();
     let cos_lim = cos_delta * splat(c.cos_margin) - sin_delta * splat(c.sin_margin);
     unbounded |= !cos_lim.simd_gt(zero);
-    // `x0 = p / -p.z`, whose z is `-z / z = -1` exactly, so that its terms below are
-    // `1`, `-0` and `+0`: adding `-0` changes no value, nor adding `+0` to a sum of
-    // squares (never `-0`).
-    let (x0x, x0y) = (px / zz, py / zz);
-    let ex = two * dx * splat(c.tx) / splat(c.width as f32);
-    let ey = splat(-2.0) * dy * splat(c.ty) / splat(c.height as f32);
-    let a = x0x * x0x + x0y * x0y + one;
-    let b = x0x * ex + x0y * ey;
+    // `x0 = (q, -1)` and `e`'s z is 0, so that their z terms below are `1`, `-0` and
+    // `+0`: adding `-0` changes no value, nor adding `+0` to a sum of squares (never
+    // `-0`).
+    let ex = dx * splat(2.0 * c.tx / c.width as f32);
+    let ey = dy * splat(-2.0 * c.ty / c.height as f32);
+    let a = qx * qx + qy * qy + one;
+    let b = qx * ex + qy * ey;
     let ee = ex * ex + ey * ey;
     let s2 = one - cos_lim * cos_lim;
     let qa = b * b - cos_lim * cos_lim * a * ee;
@@ -967,14 +982,9 @@ fn march_starts<const PLANES: bool>(
     let t_max = (-qb - max0(qb * qb - splat(4.0) * qa * qc).sqrt()) / (two * qa);
     let n = (t_max / splat(c.step_px) - j).floor() + two;
     unbounded |= !n.simd_lt(splat(c.max_samples as f32));
-    let count = max0(n).fast_trunc_int().to_array();
-    let count = std::array::from_fn(|l| {
-        if unbounded.to_bitmask() >> l & 1 != 0 {
-            c.max_samples
-        } else {
-            count[l] as u32
-        }
-    });
+    let unbounded: I32s = wide::bytemuck::cast(unbounded);
+    // `u32` bits: `max_samples` may not fit an `i32`, the bounded counts below it do.
+    let count = unbounded.select(I32s::splat(c.max_samples as i32), max0(n).fast_trunc_int());
     let surface = surface.to_bitmask();
     let occluded = occluded.to_bitmask();
     let settled = (within_bias | no_dir).to_bitmask();
@@ -988,16 +998,10 @@ fn march_starts<const PLANES: bool>(
         j,
         count,
         march: surface & !occluded & !settled,
-        verdict: std::array::from_fn(|l| {
-            let bit = |mask: u32| mask >> l & 1 != 0;
-            if !bit(surface) {
-                Visibility::NoSurface
-            } else if bit(occluded) {
-                Visibility::Occluded
-            } else {
-                Visibility::Visible
-            }
-        }),
+        verdict: lanes_in(surface).select(
+            lanes_in(occluded).select(code(Visibility::Occluded), code(Visibility::Visible)),
+            code(Visibility::NoSurface),
+        ),
         m: [zero; 3],
         limit: zero,
         far: zero,
@@ -1013,7 +1017,8 @@ fn march_starts<const PLANES: bool>(
     let tz = nz * cos_a - vz;
     let tl = (tx * tx + ty * ty + tz * tz).sqrt();
     let flat = !tl.simd_gt(splat(1e-6));
-    let (tx, ty, tz) = (tx / tl, ty / tl, tz / tl);
+    let r = one / tl;
+    let (tx, ty, tz) = (tx * r, ty * r, tz * r);
     let sin_t = max0(one - cos_t * cos_t).sqrt();
     let (se, ce) = (splat(ssro::SKIP_SIN), splat(ssro::SKIP_COS));
     let cos_w = cos_t * ce - sin_t * se;

@@ -227,7 +227,7 @@ fn unbounded(x: u32, y: u32, g: &ssro_core::GBuffer, c: &SsroConstants) -> Visib
         Threshold::Visible => return Visibility::Visible,
         Threshold::Test(t) => t,
     };
-    let Some(d) = march_direction(p, n) else {
+    let Some(d) = march_direction(proj.ray(x, y), n) else {
         return Visibility::Visible;
     };
     let s = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
