@@ -167,6 +167,9 @@ pub const BAND: usize = LANES / BLOCK_W;
 /// `out[r * width + x]` is the [`Visibility`] code of pixel `(x, y0 + r)`, as
 /// [`ssro::visibility_with`] gives it. A block of [`LANES`] pixels at a time: their
 /// set-up on the lanes (`march_starts`), then their marches in lockstep (`march_group`).
+/// Each block's set-up is made before the block to its left marches, so that its chain
+/// of divisions and square roots runs beside that march (best minimum of 5 alternated
+/// runs: dragon 10.7 -> 10.3 ms, nave 32.3 -> 30.3, cathedral 37.0 -> 35.2).
 /// What the marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it
 /// (the same code as without counting).
 ///
@@ -203,63 +206,85 @@ pub fn visibility_band<T: Tally>(
         return valid;
     }
     let hiz = hiz.filter(|h| !h.window.is_empty());
-    let mut valid = true;
-    let mut x0 = 0usize;
-    while x0 < w {
+    let planes = hiz.is_some();
+    let whole = rows == BAND;
+    // The block's pixels, as indices into `out` (those of its lanes that exist).
+    let lanes = |bw: usize| (0..LANES).filter(move |l| l % BLOCK_W < bw && l / BLOCK_W < rows);
+    let at = |x0: usize, l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
+    // What the block from column `x0` needs: nothing but its check if it shows only
+    // background, else its set-up.
+    let prepare = |x0: usize| {
         let bw = (w - x0).min(BLOCK_W);
-        // The block's pixels, as indices into `out` (those of its lanes that exist).
-        let lanes = (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows);
-        let at = |l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
-        let planes = hiz.is_some();
-        let starts = if bw == BLOCK_W && rows == BAND {
+        if bw == BLOCK_W && whole {
             // A whole block: its depths as one vector, for the sky test and the set-up.
             let idx = block_pixels(x0 as u32, y0, c.width);
             let z = gather::gather(depth, idx);
             if z.simd_gt(F32s::splat(ssro::NO_SURFACE)).to_bitmask() == 0 {
                 // Background only (30% of the dragon's blocks): no set-up to make, and
                 // `GBuffer::pixel_is_valid` asks no more than the depth's check.
-                valid &= depth_ok(z).to_bitmask() == (1 << LANES) - 1;
-                for r in 0..BAND {
-                    out[r * w + x0..r * w + x0 + BLOCK_W].fill(Visibility::NoSurface.code());
-                }
-                x0 += bw;
-                continue;
+                let valid = depth_ok(z).to_bitmask() == (1 << LANES) - 1;
+                return Block::Background { valid };
             }
-            if planes {
+            Block::March(if planes {
                 march_starts::<true>(x0 as u32, y0, idx, z, normals, c, rays)
             } else {
                 march_starts::<false>(x0 as u32, y0, idx, z, normals, c, rays)
-            }
+            })
         } else {
-            if lanes
-                .clone()
-                .all(|l| !(depth[first + at(l)] > ssro::NO_SURFACE))
-            {
-                for l in lanes {
-                    let k = at(l);
-                    valid &= GBuffer::pixel_is_valid(depth[first + k], normals[first + k]);
-                    out[k] = Visibility::NoSurface.code();
-                }
-                x0 += bw;
-                continue;
+            let k = |l| first + at(x0, l);
+            if lanes(bw).all(|l| !(depth[k(l)] > ssro::NO_SURFACE)) {
+                let valid = lanes(bw).all(|l| GBuffer::pixel_is_valid(depth[k(l)], normals[k(l)]));
+                return Block::Background { valid };
             }
-            Starts::partial(x0 as u32, y0, bw, rows, depth, normals, c, rays, planes)
+            Block::March(Starts::partial(
+                x0 as u32, y0, bw, rows, depth, normals, c, rays, planes,
+            ))
+        }
+    };
+    let mut valid = true;
+    // Each block's set-up is made before the previous block marches, so that the
+    // latency of its chain of divisions overlaps that march.
+    let mut next = prepare(0);
+    let mut x0 = 0usize;
+    while x0 < w {
+        let bw = (w - x0).min(BLOCK_W);
+        let block = std::mem::replace(&mut next, Block::Background { valid: true });
+        if x0 + bw < w {
+            next = prepare(x0 + bw);
+        }
+        let v = match block {
+            Block::Background { valid: ok } => {
+                valid &= ok;
+                [Visibility::NoSurface.code(); LANES]
+            }
+            Block::March(starts) => {
+                valid &= starts.valid;
+                march_group(&starts, hiz, layers, c, rays, tally)
+            }
         };
-        valid &= starts.valid;
-        let v = march_group(&starts, hiz, layers, c, rays, tally);
-        if bw == BLOCK_W && rows == BAND {
+        if bw == BLOCK_W && whole {
             // Row by row, BLOCK_W codes at a time.
             for (r, codes) in v.chunks_exact(BLOCK_W).enumerate() {
                 out[r * w + x0..r * w + x0 + BLOCK_W].copy_from_slice(codes);
             }
         } else {
-            for l in lanes {
-                out[at(l)] = v[l];
+            for l in lanes(bw) {
+                out[at(x0, l)] = v[l];
             }
         }
         x0 += bw;
     }
     valid
+}
+
+/// What a block of pixels needs before it marches.
+// Two live on the stack at a time; boxing the set-up would allocate for every block.
+#[allow(clippy::large_enum_variant)]
+enum Block {
+    /// It shows only background; whether its pixels passed [`GBuffer::pixel_is_valid`].
+    Background { valid: bool },
+    /// Its set-up.
+    March(Starts),
 }
 
 /// The set-up of a block of pixels, lane `l` for pixel `(x0 + l % BLOCK_W, y0 + l /
