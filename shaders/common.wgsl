@@ -74,9 +74,13 @@ fn pixel_ray(x: u32, y: u32, proj: Projection) -> vec2<f32> {
     return vec2<f32>(uv.x * proj.tx, uv.y * proj.ty);
 }
 
-fn reconstruct(x: u32, y: u32, z: f32, proj: Projection) -> vec3<f32> {
-    let q = pixel_ray(x, y, proj);
+// ssro_core::ssro::on_pixel_ray: the point at depth z on pixel ray q.
+fn on_pixel_ray(q: vec2<f32>, z: f32) -> vec3<f32> {
     return vec3<f32>(q.x * z, q.y * z, -z);
+}
+
+fn reconstruct(x: u32, y: u32, z: f32, proj: Projection) -> vec3<f32> {
+    return on_pixel_ray(pixel_ray(x, y, proj), z);
 }
 
 fn project(p: vec3<f32>, proj: Projection) -> vec2<f32> {
@@ -182,8 +186,9 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         return VIS_NO_SURFACE;
     }
     let proj = constants_projection(c);
-    let p = reconstruct(x, y, z, proj);
+    // reconstruct, keeping the ray for march_direction and march_limit.
     let q = pixel_ray(x, y, proj);
+    let p = on_pixel_ray(q, z);
     let n = normalize(normal);
     let cos_a = dot(n, normalize(-p));
     let threshold = blocking_threshold(cos_a, c);

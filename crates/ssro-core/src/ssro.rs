@@ -121,7 +121,7 @@ pub fn image_plane(p: Vec3) -> Vec2 {
 /// (`px / z = qx`) and normalized by one reciprocal, it needs one division, not four.
 #[inline]
 pub fn march_direction(q: Vec2, n: Vec3) -> Option<Vec2> {
-    let d = Vec2::new(n.x + n.z * q.x, -(n.y + n.z * q.y));
+    let d = screen_normal(q, n);
     let len = d.length();
     if len < MIN_MARCH_DIR {
         None
@@ -349,11 +349,16 @@ impl PixelRays for RayTable {
     }
 }
 
+/// The point at linear depth `z` on pixel ray `q` ([`PixelRays::ray`]): `(q z, -z)`.
+#[inline(always)]
+pub fn on_pixel_ray(q: Vec2, z: f32) -> Vec3 {
+    Vec3::new(q.x * z, q.y * z, -z)
+}
+
 /// [`reconstruct`] through a [`PixelRays`].
 #[inline(always)]
 pub fn reconstruct_with<R: PixelRays>(rays: &R, x: u32, y: u32, z: f32) -> Vec3 {
-    let r = rays.ray(x, y);
-    Vec3::new(r.x * z, r.y * z, -z)
+    on_pixel_ray(rays.ray(x, y), z)
 }
 
 /// [`visibility`] on both depth layers (the second used where
@@ -441,8 +446,9 @@ pub fn march_start<R: PixelRays, O: MarchObserver>(
     if !(z > NO_SURFACE) {
         return Err(Visibility::NoSurface);
     }
-    let p = reconstruct_with(rays, x, y, z);
+    // reconstruct_with, keeping the ray for march_direction and march_limit.
     let q = rays.ray(x, y);
+    let p = on_pixel_ray(q, z);
     let n = normal.normalize();
     let cos_a = n.dot((-p).normalize());
     obs.start(cos_a);
@@ -774,10 +780,17 @@ pub fn exit_distance(p: Vec3, r: Vec3, d: Vec2, t: f32, proj: &Projection) -> f3
     t * z0 * z0 / den
 }
 
+/// `J n` without its factor `f/z`, for the pixel ray `q`: what [`march_direction`]
+/// normalizes.
+#[inline(always)]
+fn screen_normal(q: Vec2, n: Vec3) -> Vec2 {
+    Vec2::new(n.x + n.z * q.x, -(n.y + n.z * q.y))
+}
+
 /// The length [`march_direction`] compares with [`MIN_MARCH_DIR`].
 #[inline(always)]
 fn raw_march_length(q: Vec2, n: Vec3) -> f32 {
-    Vec2::new(n.x + n.z * q.x, -(n.y + n.z * q.y)).length()
+    screen_normal(q, n).length()
 }
 
 /// What one march did, for the benchmark's per-sample costs.

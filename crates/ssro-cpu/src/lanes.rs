@@ -208,8 +208,7 @@ pub fn visibility_band<T: Tally>(
     let hiz = hiz.filter(|h| !h.window.is_empty());
     let planes = hiz.is_some();
     let whole = rows == BAND;
-    // The block's pixels, as indices into `out` (those of its lanes that exist).
-    let lanes = |bw: usize| (0..LANES).filter(move |l| l % BLOCK_W < bw && l / BLOCK_W < rows);
+    // Lane `l`'s pixel in the block from column `x0`, as an index into `out`.
     let at = |x0: usize, l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
     // What the block from column `x0` needs: nothing but its check if it shows only
     // background, else its set-up.
@@ -232,8 +231,9 @@ pub fn visibility_band<T: Tally>(
             })
         } else {
             let k = |l| first + at(x0, l);
-            if lanes(bw).all(|l| !(depth[k(l)] > ssro::NO_SURFACE)) {
-                let valid = lanes(bw).all(|l| GBuffer::pixel_is_valid(depth[k(l)], normals[k(l)]));
+            if block_lanes(bw, rows).all(|l| !(depth[k(l)] > ssro::NO_SURFACE)) {
+                let valid = block_lanes(bw, rows)
+                    .all(|l| GBuffer::pixel_is_valid(depth[k(l)], normals[k(l)]));
                 return Block::Background { valid };
             }
             Block::March(Starts::partial(
@@ -242,12 +242,12 @@ pub fn visibility_band<T: Tally>(
         }
     };
     let mut valid = true;
-    // Each block's set-up is made before the previous block marches, so that the
-    // latency of its chain of divisions overlaps that march.
+    // The next block's set-up is made before this block marches (see above).
     let mut next = prepare(0);
     let mut x0 = 0usize;
     while x0 < w {
         let bw = (w - x0).min(BLOCK_W);
+        // The last block leaves a stand-in that is never used.
         let block = std::mem::replace(&mut next, Block::Background { valid: true });
         if x0 + bw < w {
             next = prepare(x0 + bw);
@@ -268,7 +268,7 @@ pub fn visibility_band<T: Tally>(
                 out[r * w + x0..r * w + x0 + BLOCK_W].copy_from_slice(codes);
             }
         } else {
-            for l in lanes(bw) {
+            for l in block_lanes(bw, rows) {
                 out[at(x0, l)] = v[l];
             }
         }
@@ -336,7 +336,7 @@ impl Starts {
         let (mut count, mut march, mut plane) = ([0i32; LANES], 0u32, 0u32);
         let mut verdict = [Visibility::NoSurface.code() as i32; LANES];
         let mut valid = true;
-        for l in (0..LANES).filter(|l| l % BLOCK_W < bw && l / BLOCK_W < rows) {
+        for l in block_lanes(bw, rows) {
             let k = (y[l] * c.width + x[l]) as usize;
             let (z, nrm) = (depth[k], normals[k]);
             valid &= GBuffer::pixel_is_valid(z, nrm);
@@ -885,6 +885,12 @@ fn codes_of(v: I32s) -> [u8; LANES] {
     v.to_array().map(|c| c as u8)
 }
 
+/// The lanes of a block that hold a pixel, when it is `bw` columns wide and `rows` high.
+#[inline(always)]
+fn block_lanes(bw: usize, rows: usize) -> impl Iterator<Item = usize> {
+    (0..LANES).filter(move |l| l % BLOCK_W < bw && l / BLOCK_W < rows)
+}
+
 /// Each lane's column and row in its block.
 #[inline(always)]
 fn block_offsets() -> (I32s, I32s) {
@@ -943,12 +949,11 @@ fn march_starts<const PLANES: bool>(
     let (x, y) = block_xy(x0, y0);
     let (dx_l, dy_l) = block_offsets();
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
-    // reconstruct_with
-    let ux = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
-    let vy = gather::gather(rays.rows(), I32s::splat(y0 as i32) + dy_l);
-    let (px, py, pz) = (ux * z, vy * z, -z);
-    // The pixel rays, `q` of `march_direction` and `march_limit`.
-    let (qx, qy) = (ux, vy);
+    // reconstruct_with: the pixel rays `q` (as march_direction and march_limit take
+    // them), and `p` on them.
+    let qx = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
+    let qy = gather::gather(rays.rows(), I32s::splat(y0 as i32) + dy_l);
+    let (px, py, pz) = (qx * z, qy * z, -z);
     // n = normal.normalize()
     let flat: &[f32] = wide::bytemuck::cast_slice(normals);
     let xyz = at * I32s::splat(3);

@@ -133,6 +133,7 @@ fn wgsl_mirrors_the_core_functions_by_name() {
     for f in [
         "pixel_center_ndc",
         "reconstruct",
+        "on_pixel_ray",
         "project",
         "projection_jacobian",
         "reflection_dir",
