@@ -163,13 +163,21 @@ pub const BLOCK_W: usize = 4;
 /// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
 pub const BAND: usize = LANES / BLOCK_W;
 
+/// Blocks whose set-ups [`visibility_band`] makes, one after another, before they march.
+/// Against the loop before, which made each block's set-up just before the block to its
+/// left marched and moved it out to march, as median per-rep ratios (variants alternated
+/// in one process, in both orders): 8 gave dragon 0.91-0.97, nave 0.96-1.00, cathedral
+/// 0.95-0.98; 1 (no set-up ahead, marched in place) 0.97-0.98 in one order, and 4 and
+/// 16 lay between.
+pub const SETUP_BATCH: usize = 8;
+
 /// Rows `y0..y0 + out.len() / width` (at most [`BAND`]) of the SSRO pass:
 /// `out[r * width + x]` is the [`Visibility`] code of pixel `(x, y0 + r)`, as
 /// [`ssro::visibility_with`] gives it. A block of [`LANES`] pixels at a time: their
 /// set-up on the lanes (`march_starts`), then their marches in lockstep (`march_group`).
-/// Each block's set-up is made before the block to its left marches, so that its chain
-/// of divisions and square roots runs beside that march (best minimum of 5 alternated
-/// runs: dragon 10.7 -> 10.3 ms, nave 32.3 -> 30.3, cathedral 37.0 -> 35.2).
+/// The set-ups of [`SETUP_BATCH`] blocks are made one after another before those blocks
+/// march, so that the chains of divisions and square roots of several blocks, which do
+/// not depend on each other, run at once.
 /// What the marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it
 /// (the same code as without counting).
 ///
@@ -242,43 +250,51 @@ pub fn visibility_band<T: Tally>(
         }
     };
     let mut valid = true;
-    // The next block's set-up is made before this block marches (see above).
-    let mut next = prepare(0);
+    // Made once a band and reused: the set-ups of the next blocks, marched by reference.
+    let mut batch: [Block; SETUP_BATCH] =
+        std::array::from_fn(|_| Block::Background { valid: true });
     let mut x0 = 0usize;
     while x0 < w {
-        let bw = (w - x0).min(BLOCK_W);
-        // The last block leaves a stand-in that is never used.
-        let block = std::mem::replace(&mut next, Block::Background { valid: true });
-        if x0 + bw < w {
-            next = prepare(x0 + bw);
+        let mut n = 0;
+        for (k, b) in batch.iter_mut().enumerate() {
+            let x = x0 + k * BLOCK_W;
+            if x >= w {
+                break;
+            }
+            *b = prepare(x);
+            n += 1;
         }
-        let v = match block {
-            Block::Background { valid: ok } => {
-                valid &= ok;
-                [Visibility::NoSurface.code(); LANES]
-            }
-            Block::March(starts) => {
-                valid &= starts.valid;
-                march_group(&starts, hiz, layers, c, rays, tally)
-            }
-        };
-        if bw == BLOCK_W && whole {
-            // Row by row, BLOCK_W codes at a time.
-            for (r, codes) in v.chunks_exact(BLOCK_W).enumerate() {
-                out[r * w + x0..r * w + x0 + BLOCK_W].copy_from_slice(codes);
-            }
-        } else {
-            for l in block_lanes(bw, rows) {
-                out[at(x0, l)] = v[l];
+        for (k, b) in batch[..n].iter().enumerate() {
+            let x = x0 + k * BLOCK_W;
+            let bw = (w - x).min(BLOCK_W);
+            let v = match b {
+                &Block::Background { valid: ok } => {
+                    valid &= ok;
+                    [Visibility::NoSurface.code(); LANES]
+                }
+                Block::March(starts) => {
+                    valid &= starts.valid;
+                    march_group(starts, hiz, layers, c, rays, tally)
+                }
+            };
+            if bw == BLOCK_W && whole {
+                // Row by row, BLOCK_W codes at a time.
+                for (r, codes) in v.chunks_exact(BLOCK_W).enumerate() {
+                    out[r * w + x..r * w + x + BLOCK_W].copy_from_slice(codes);
+                }
+            } else {
+                for l in block_lanes(bw, rows) {
+                    out[at(x, l)] = v[l];
+                }
             }
         }
-        x0 += bw;
+        x0 += SETUP_BATCH * BLOCK_W;
     }
     valid
 }
 
 /// What a block of pixels needs before it marches.
-// Two live on the stack at a time; boxing the set-up would allocate for every block.
+// [`SETUP_BATCH`] live on the stack; boxing the set-up would allocate for every block.
 #[allow(clippy::large_enum_variant)]
 enum Block {
     /// It shows only background; whether its pixels passed [`GBuffer::pixel_is_valid`].
