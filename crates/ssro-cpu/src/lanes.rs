@@ -35,10 +35,12 @@
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`gather_masked`,
-//! the workspace's one `unsafe` function, after checking against the slice every index
-//! it reads): lanes that do not march or whose sample is outside the image read nothing.
-//! Without AVX2 they are indexed reads. The lane count is fixed when the crate is
+//! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`mod gather`, the
+//! workspace's one `unsafe` code): lanes that do not march or whose sample is outside
+//! the image read nothing. Every index it reads is checked against the slice
+//! (`gather_masked`) or lies in the image by construction (`gather_texels`, the march's
+//! reads: a position inside the image has a texel inside it). Without AVX2 they are
+//! indexed reads. The lane count is fixed when the crate is
 //! compiled, by `target_feature = "avx512f"`: the workspace builds for the CPU that
 //! builds it (`.cargo/config.toml`).
 
@@ -134,11 +136,7 @@ fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants
 /// NaN is outside either way.
 #[inline(always)]
 fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
-    let zero = F32s::ZERO;
-    tx.simd_ge(zero)
-        & ty.simd_ge(zero)
-        & tx.simd_lt(F32s::splat(c.width as f32))
-        & ty.simd_lt(F32s::splat(c.height as f32))
+    gather::in_bounds(tx, ty, c.width, c.height)
 }
 
 /// The pixel rays `(u tx, v ty)` of texel columns `x` and rows `y`, operation for
@@ -219,8 +217,8 @@ pub fn visibility_band<T: Tally>(
     // Lane `l`'s pixel in the block from column `x0`, as an index into `out`.
     let at = |x0: usize, l: usize| (l / BLOCK_W) * w + x0 + l % BLOCK_W;
     // What the block from column `x0` needs: nothing but its check if it shows only
-    // background, else its set-up.
-    let prepare = |x0: usize| {
+    // background, else its set-up, made in `st`.
+    let prepare = |x0: usize, st: &mut Starts| {
         let bw = (w - x0).min(BLOCK_W);
         if bw == BLOCK_W && whole {
             // A whole block: its depths as one vector, for the sky test and the set-up.
@@ -232,11 +230,12 @@ pub fn visibility_band<T: Tally>(
                 let valid = depth_ok(z).to_bitmask() == (1 << LANES) - 1;
                 return Block::Background { valid };
             }
-            Block::March(if planes {
-                march_starts::<true>(x0 as u32, y0, idx, z, normals, c, rays)
+            if planes {
+                march_starts::<true>(x0 as u32, y0, idx, z, normals, c, rays, st);
             } else {
-                march_starts::<false>(x0 as u32, y0, idx, z, normals, c, rays)
-            })
+                march_starts::<false>(x0 as u32, y0, idx, z, normals, c, rays, st);
+            }
+            Block::March
         } else {
             let k = |l| first + at(x0, l);
             if block_lanes(bw, rows).all(|l| !(depth[k(l)] > ssro::NO_SURFACE)) {
@@ -244,35 +243,35 @@ pub fn visibility_band<T: Tally>(
                     .all(|l| GBuffer::pixel_is_valid(depth[k(l)], normals[k(l)]));
                 return Block::Background { valid };
             }
-            Block::March(Starts::partial(
-                x0 as u32, y0, bw, rows, depth, normals, c, rays, planes,
-            ))
+            Starts::partial(x0 as u32, y0, bw, rows, depth, normals, c, rays, planes, st);
+            Block::March
         }
     };
     let mut valid = true;
-    // Made once a band and reused: the set-ups of the next blocks, marched by reference.
-    let mut batch: [Block; SETUP_BATCH] =
-        std::array::from_fn(|_| Block::Background { valid: true });
+    // Made once a band and reused: the next blocks and their set-ups, made in place
+    // and marched by reference.
+    let mut batch = [Block::March; SETUP_BATCH];
+    let mut starts: [Starts; SETUP_BATCH] = std::array::from_fn(|_| Starts::empty());
     let mut x0 = 0usize;
     while x0 < w {
         let mut n = 0;
-        for (k, b) in batch.iter_mut().enumerate() {
+        for (k, (b, st)) in batch.iter_mut().zip(&mut starts).enumerate() {
             let x = x0 + k * BLOCK_W;
             if x >= w {
                 break;
             }
-            *b = prepare(x);
+            *b = prepare(x, st);
             n += 1;
         }
-        for (k, b) in batch[..n].iter().enumerate() {
+        for (k, (b, starts)) in batch[..n].iter().zip(&starts).enumerate() {
             let x = x0 + k * BLOCK_W;
             let bw = (w - x).min(BLOCK_W);
-            let v = match b {
-                &Block::Background { valid: ok } => {
+            let v = match *b {
+                Block::Background { valid: ok } => {
                     valid &= ok;
                     [Visibility::NoSurface.code(); LANES]
                 }
-                Block::March(starts) => {
+                Block::March => {
                     valid &= starts.valid;
                     march_group(starts, hiz, layers, c, rays, tally)
                 }
@@ -294,13 +293,12 @@ pub fn visibility_band<T: Tally>(
 }
 
 /// What a block of pixels needs before it marches.
-// [`SETUP_BATCH`] live on the stack; boxing the set-up would allocate for every block.
-#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy)]
 enum Block {
     /// It shows only background; whether its pixels passed [`GBuffer::pixel_is_valid`].
     Background { valid: bool },
-    /// Its set-up.
-    March(Starts),
+    /// Its set-up, which is made in place.
+    March,
 }
 
 /// The set-up of a block of pixels, lane `l` for pixel `(x0 + l % BLOCK_W, y0 + l /
@@ -346,7 +344,8 @@ impl Starts {
         c: &SsroConstants,
         rays: &RayTable,
         planes: bool,
-    ) -> Self {
+        out: &mut Starts,
+    ) {
         let (x, y) = block_xy(x0, y0);
         let mut f = [[0.0f32; LANES]; 15];
         let (mut count, mut march, mut plane) = ([0i32; LANES], 0u32, 0u32);
@@ -378,7 +377,7 @@ impl Starts {
             }
         }
         let v = f.map(F32s::new);
-        Starts {
+        *out = Starts {
             x,
             y,
             p: [v[0], v[1], v[2]],
@@ -394,6 +393,28 @@ impl Starts {
             far: v[14],
             plane,
             valid,
+        };
+    }
+
+    /// A set-up of no pixels, to be overwritten.
+    fn empty() -> Self {
+        let zero = F32s::ZERO;
+        Starts {
+            x: [0; LANES],
+            y: [0; LANES],
+            p: [zero; 3],
+            n: [zero; 3],
+            cos_t: zero,
+            d: [zero; 2],
+            j: zero,
+            count: I32s::ZERO,
+            march: 0,
+            verdict: I32s::ZERO,
+            m: [zero; 3],
+            limit: zero,
+            far: zero,
+            plane: 0,
+            valid: true,
         }
     }
 
@@ -444,7 +465,6 @@ fn march_group<T: Tally>(
     }
     // Bits of the marching lanes found occluded; the others that march are visible.
     let mut occluded = 0u32;
-    let w = c.width;
     let depth = layers.first;
     let second = if c.layer2 != 0 { layers.second } else { None };
     // Without slabs or a second layer no sample has a known back ([`passes_behind`] is
@@ -466,7 +486,6 @@ fn march_group<T: Tally>(
     // `-nz`, for the `z` part of the dot product without negating `w.z` (below).
     let nz_neg = -nz;
     let (radius, cos_t) = (splat(c.radius), st.cos_t);
-    let wi = I32s::splat(w as i32);
     let count = st.count;
     let ends = lanes_in(st.march)
         .select(count, I32s::ZERO)
@@ -484,25 +503,20 @@ fn march_group<T: Tally>(
     let screen = Screen::new(st.p, c);
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(lanes_in(st.march));
-    // The texels of step `i`, read for the lanes in `mask` whose samples are inside the
-    // image, and which lanes' samples are inside.
     let fetch = |i: u32, mask: F32s| {
         // Sample `i` of every lane (`i` is exact in f32). Inside the image a position is
         // not negative, so truncation is its floor: the texel the scalar march reads.
         // Outside, column, row and index are meaningless and never read or tested.
         let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
-        let inside = in_image(x, y, c);
-        let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
-        let texel = ty * wi + tx;
-        let read = mask & inside;
-        let z = gather::gather_masked(depth, texel, read);
+        let (tx, ty, texel, z, inside) =
+            gather::gather_texels(depth, c.width, c.height, x, y, mask);
         Fetched {
             tx,
             ty,
             texel,
             z,
             inside,
-            read: read.to_bitmask(),
+            read: (mask & inside).to_bitmask(),
         }
     };
     let exists = |i: u32| wide::bytemuck::cast::<I32s, F32s>(I32s::splat(i as i32).simd_lt(count));
@@ -949,6 +963,7 @@ fn depth_ok(z: F32s) -> F32s {
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn march_starts<const PLANES: bool>(
     x0: u32,
     y0: u32,
@@ -957,7 +972,8 @@ fn march_starts<const PLANES: bool>(
     normals: &[Vec3],
     c: &SsroConstants,
     rays: &RayTable,
-) -> Starts {
+    st: &mut Starts,
+) {
     let splat = F32s::splat;
     let (zero, one, two) = (splat(0.0), splat(1.0), splat(2.0));
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
@@ -1034,7 +1050,7 @@ fn march_starts<const PLANES: bool>(
     let surface = surface.to_bitmask();
     let occluded = occluded.to_bitmask();
     let settled = (within_bias | no_dir).to_bitmask();
-    let mut st = Starts {
+    *st = Starts {
         x,
         y,
         p: [px, py, pz],
@@ -1055,7 +1071,7 @@ fn march_starts<const PLANES: bool>(
         valid,
     };
     if !PLANES {
-        return st;
+        return;
     }
     // cone_half_space
     let tx = nx * cos_a - vx;
@@ -1079,7 +1095,6 @@ fn march_starts<const PLANES: bool>(
     let far = (zz + splat(c.radius)) * splat(1.0 + ssro::SKIP_FAR_MARGIN);
     (st.m, st.limit, st.far) = ([mx, my, mz], limit, far);
     st.plane = !no_plane.to_bitmask() & ((1 << LANES) - 1);
-    st
 }
 
 /// [`LANES`] reads from a slice at once.
@@ -1098,19 +1113,85 @@ mod gather {
     /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
     /// `vgatherdps` after checking the indices at once.
     #[inline(always)]
-    #[allow(unsafe_code)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
         let ok = idx.simd_ge(I32s::ZERO) & idx.simd_lt(I32s::splat(len));
         let read: I32s = wide::bytemuck::cast(mask);
         assert!((read & !ok).none(), "gather index out of bounds");
+        // SAFETY: every index whose lane is in `mask` was just checked to lie in
+        // `0..data.len()`.
+        #[allow(unsafe_code)]
+        unsafe {
+            read_lanes(data, idx, mask)
+        }
+    }
+
+    /// Lanes whose positions `(x, y)` lie in a `width x height` image: `0 <= x < width`
+    /// and `0 <= y < height` (a NaN does not).
+    #[inline(always)]
+    pub fn in_bounds(x: F32s, y: F32s, width: u32, height: u32) -> F32s {
+        let zero = F32s::ZERO;
+        x.simd_ge(zero)
+            & y.simd_ge(zero)
+            & x.simd_lt(F32s::splat(width as f32))
+            & y.simd_lt(F32s::splat(height as f32))
+    }
+
+    /// The texels at positions `(x, y)` of a `width x height` image stored row by row in
+    /// `image`: for each lane, its texel column and row (the truncations of `x` and `y`,
+    /// their floors inside the image), the texel's index, whether the position lies in
+    /// the image ([`in_bounds`]), and the texel's value where it does and `mask` is set,
+    /// else 0.0. Outside the image column, row and index are meaningless. Panics where
+    /// `image` holds fewer than `width * height` values.
+    ///
+    /// The indices it reads need no check of their own: a lane in the image has
+    /// `0 <= x < width`, so its column `0 <= tx <= width - 1` (both exact in `f32`, at
+    /// most 2^24), likewise its row, and its index `ty width + tx` lies in
+    /// `0..width * height`, which fits an `i32` and the slice (asserted).
+    #[inline(always)]
+    pub fn gather_texels(
+        image: &[f32],
+        width: u32,
+        height: u32,
+        x: F32s,
+        y: F32s,
+        mask: F32s,
+    ) -> (I32s, I32s, I32s, F32s, F32s) {
+        const EXACT: u32 = 1 << 24;
+        let texels = u64::from(width) * u64::from(height);
+        assert!(
+            width <= EXACT && height <= EXACT && texels <= i32::MAX as u64,
+            "image of {width}x{height} texels"
+        );
+        assert!(texels <= image.len() as u64, "image slice too short");
+        let inside = in_bounds(x, y, width, height);
+        let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
+        let texel = ty * I32s::splat(width as i32) + tx;
+        let read = mask & inside;
+        // SAFETY: every lane in `read` lies in the image, so its index lies in
+        // `0..width * height` and in `image` (see above).
+        #[allow(unsafe_code)]
+        let z = unsafe { read_lanes(image, texel, read) };
+        (tx, ty, texel, z, inside)
+    }
+
+    /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0.
+    /// With AVX-512 or AVX2 one masked `vgatherdps`, else indexed reads.
+    ///
+    /// # Safety
+    ///
+    /// Every index whose lane is in `mask` lies in `0..data.len()`; the other lanes'
+    /// indices may be anything: they are not read.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn read_lanes(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
         {
             let v: safe_arch::m512i = wide::bytemuck::cast(idx);
             let k = mask.to_bitmask() as u16;
             // SAFETY: AVX-512F is enabled at compile time, and every index whose lane
-            // is in `k` was just checked to lie in `0..data.len()`, so each 4-byte read
-            // is inside `data`; the lanes not in `k` read nothing.
+            // is in `k` lies in `0..data.len()` (the caller's promise), so each 4-byte
+            // read is inside `data`; the lanes not in `k` read nothing.
             let r = unsafe {
                 std::arch::x86_64::_mm512_mask_i32gather_ps::<4>(
                     std::arch::x86_64::_mm512_setzero_ps(),
@@ -1130,9 +1211,9 @@ mod gather {
             let v: safe_arch::m256i = wide::bytemuck::cast(idx);
             let m: safe_arch::m256 = wide::bytemuck::cast(mask);
             // SAFETY: AVX2 is enabled at compile time, and every index whose lane has
-            // its sign bit set in `m` (mask lanes are all ones or all zeros) was just
-            // checked to lie in `0..data.len()`, so each 4-byte read is inside `data`;
-            // the other lanes read nothing.
+            // its sign bit set in `m` (mask lanes are all ones or all zeros) lies in
+            // `0..data.len()` (the caller's promise), so each 4-byte read is inside
+            // `data`; the other lanes read nothing.
             let r = unsafe {
                 std::arch::x86_64::_mm256_mask_i32gather_ps::<4>(
                     std::arch::x86_64::_mm256_setzero_ps(),
@@ -1145,7 +1226,10 @@ mod gather {
         }
         #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         {
-            let (i, r) = (idx.to_array(), read.to_array());
+            let (i, r) = (
+                idx.to_array(),
+                wide::bytemuck::cast::<F32s, I32s>(mask).to_array(),
+            );
             F32s::new(std::array::from_fn(|l| {
                 if r[l] != 0 {
                     data[i[l] as usize]
@@ -1159,7 +1243,7 @@ mod gather {
 
 #[cfg(test)]
 mod tests {
-    use super::gather::{gather, gather_masked};
+    use super::gather::{gather, gather_masked, gather_texels};
     use super::{F32s, I32s, Screen, LANES};
     use glam::Vec3;
     use ssro_core::camera::Projection;
@@ -1347,5 +1431,60 @@ mod tests {
     fn gather_below_zero_panics() {
         let data = [1.0f32; LANES];
         gather(&data, with(3, -1));
+    }
+
+    #[test]
+    fn texel_reads_are_the_texels_of_positions_inside_the_image() {
+        let (w, h) = (7u32, 5u32);
+        let image: Vec<f32> = (0..w * h).map(|i| 1.0 + i as f32).collect();
+        // Inside, on the edges, just outside each edge, far outside and NaN.
+        let pos: [(f32, f32); 16] = [
+            (0.0, 0.0),
+            (6.99, 4.99),
+            (3.5, 2.25),
+            (0.0, 4.5),
+            (6.5, 0.0),
+            (-0.01, 2.0),
+            (2.0, -0.01),
+            (7.0, 2.0),
+            (2.0, 5.0),
+            (-1e9, 3.0),
+            (3.0, 1e9),
+            (f32::NAN, 1.0),
+            (1.0, f32::NAN),
+            (f32::INFINITY, 1.0),
+            (5.0, 3.0),
+            (1.0, 1.0),
+        ];
+        let x = F32s::new(std::array::from_fn(|l| pos[l % 16].0));
+        let y = F32s::new(std::array::from_fn(|l| pos[l % 16].1));
+        // Every lane but 15 reads.
+        let all: u32 = (1 << LANES) - 1;
+        let mask = lanes(all & !(1 << 15));
+        let (tx, ty, texel, z, inside) = gather_texels(&image, w, h, x, y, mask);
+        let (tx, ty, texel, z) = (tx.to_array(), ty.to_array(), texel.to_array(), z.to_array());
+        let inside = inside.to_bitmask();
+        for l in 0..LANES {
+            let (px, py) = pos[l % 16];
+            let want_in = px >= 0.0 && py >= 0.0 && px < w as f32 && py < h as f32;
+            assert_eq!(inside >> l & 1 == 1, want_in, "lane {l} at ({px}, {py})");
+            if want_in {
+                let (fx, fy) = (px.floor() as i32, py.floor() as i32);
+                assert_eq!((tx[l], ty[l], texel[l]), (fx, fy, fy * w as i32 + fx));
+                let read = l != 15;
+                let want = if read { image[texel[l] as usize] } else { 0.0 };
+                assert_eq!(z[l], want, "lane {l}");
+            } else {
+                assert_eq!(z[l], 0.0, "lane {l} outside the image reads nothing");
+            }
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "image slice too short")]
+    fn texel_reads_check_the_image_size() {
+        let image = [1.0f32; 34];
+        let zero = F32s::ZERO;
+        gather_texels(&image, 7, 5, zero, zero, lanes(1));
     }
 }
