@@ -222,8 +222,7 @@ pub fn visibility_band<T: Tally>(
         let bw = (w - x0).min(BLOCK_W);
         if bw == BLOCK_W && whole {
             // A whole block: its depths as one vector, for the sky test and the set-up.
-            let idx = block_pixels(x0 as u32, y0, c.width);
-            let z = gather::gather(depth, idx);
+            let z = block_values(depth, first + x0, w);
             if z.simd_gt(F32s::splat(ssro::NO_SURFACE)).to_bitmask() == 0 {
                 // Background only (30% of the dragon's blocks): no set-up to make, and
                 // `GBuffer::pixel_is_valid` asks no more than the depth's check.
@@ -231,9 +230,9 @@ pub fn visibility_band<T: Tally>(
                 return Block::Background { valid };
             }
             if planes {
-                march_starts::<true>(x0 as u32, y0, idx, z, normals, c, rays, st);
+                march_starts::<true>(x0 as u32, y0, z, normals, c, rays, st);
             } else {
-                march_starts::<false>(x0 as u32, y0, idx, z, normals, c, rays, st);
+                march_starts::<false>(x0 as u32, y0, z, normals, c, rays, st);
             }
             Block::March
         } else {
@@ -921,15 +920,6 @@ fn block_lanes(bw: usize, rows: usize) -> impl Iterator<Item = usize> {
     (0..LANES).filter(move |l| l % BLOCK_W < bw && l / BLOCK_W < rows)
 }
 
-/// Each lane's column and row in its block.
-#[inline(always)]
-fn block_offsets() -> (I32s, I32s) {
-    (
-        I32s::new(std::array::from_fn(|l| (l % BLOCK_W) as i32)),
-        I32s::new(std::array::from_fn(|l| (l / BLOCK_W) as i32)),
-    )
-}
-
 /// Each lane's pixel column and row in the block from `(x0, y0)`.
 #[inline(always)]
 fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
@@ -939,12 +929,57 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
     )
 }
 
-/// The image indices of the pixels of the block from `(x0, y0)`, in an image `width`
-/// wide (below 2^31 / 3 for the normals' indices: at most 16384^2 pixels).
+/// The values of the block whose first pixel has index `first` in an image stored row
+/// by row, `stride` values a row: its [`BAND`] rows of [`BLOCK_W`] values each, read as
+/// rows. Panics where the block's last row does not fit in `data`.
+///
+/// The set-up reads rows, not gathers: an independent 16-lane `vgatherdps` took about
+/// 19 ns from L1 on the 2-core Xeon we measure on (2 GHz), 16 scalar reads into a
+/// vector 31. Depths, pixel rays and normals read as rows made the pass 5-6% faster on
+/// the dragon with 16 lanes (8% with 8), 1-4% on the nave and cathedral (median
+/// per-rep ratios in one process, both orders).
 #[inline(always)]
-fn block_pixels(x0: u32, y0: u32, width: u32) -> I32s {
-    let (dx, dy) = block_offsets();
-    (I32s::splat(y0 as i32) + dy) * I32s::splat(width as i32) + I32s::splat(x0 as i32) + dx
+fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
+    let row = |r: usize| -> [f32; BLOCK_W] {
+        let from = first + r * stride;
+        data[from..from + BLOCK_W]
+            .try_into()
+            .expect("a row of the block")
+    };
+    let rows: [[f32; BLOCK_W]; BAND] = std::array::from_fn(row);
+    F32s::new(std::array::from_fn(|l| rows[l / BLOCK_W][l % BLOCK_W]))
+}
+
+/// The pixel rays of the block from `(x0, y0)`: column `x0 + l % BLOCK_W` of `columns`
+/// and row `y0 + l / BLOCK_W` of `rows` for lane `l` ([`ssro::RayTable`]).
+#[inline(always)]
+fn block_rays(columns: &[f32], rows: &[f32], x0: usize, y0: usize) -> (F32s, F32s) {
+    let u: [f32; BLOCK_W] = columns[x0..x0 + BLOCK_W]
+        .try_into()
+        .expect("the block's columns");
+    let v: [f32; BAND] = rows[y0..y0 + BAND].try_into().expect("the block's rows");
+    (
+        F32s::new(std::array::from_fn(|l| u[l % BLOCK_W])),
+        F32s::new(std::array::from_fn(|l| v[l / BLOCK_W])),
+    )
+}
+
+/// [`block_values`] of an image of vectors: their `x`, `y` and `z` as vectors.
+#[inline(always)]
+fn block_vectors(data: &[Vec3], first: usize, stride: usize) -> [F32s; 3] {
+    let row = |r: usize| -> [Vec3; BLOCK_W] {
+        let from = first + r * stride;
+        data[from..from + BLOCK_W]
+            .try_into()
+            .expect("a row of the block")
+    };
+    let rows: [[Vec3; BLOCK_W]; BAND] = std::array::from_fn(row);
+    let at = |l: usize| rows[l / BLOCK_W][l % BLOCK_W];
+    [
+        F32s::new(std::array::from_fn(|l| at(l).x)),
+        F32s::new(std::array::from_fn(|l| at(l).y)),
+        F32s::new(std::array::from_fn(|l| at(l).z)),
+    ]
 }
 
 /// Lanes whose depth passes [`GBuffer::pixel_is_valid`]'s depth check: finite and not
@@ -957,8 +992,7 @@ fn depth_ok(z: F32s) -> F32s {
 /// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the block of pixels from
 /// `(x0, y0)` at once: every operation of the scalar functions, in their order, on the
 /// lanes (a test holds them equal bit for bit), but for those whose result is known
-/// exactly (below). `at` are the block's pixels' indices in the image ([`block_pixels`]),
-/// `z` their depths; `normals` are the image's.
+/// exactly (below). `z` are the block's depths; `normals` are the image's.
 ///
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
@@ -967,7 +1001,6 @@ fn depth_ok(z: F32s) -> F32s {
 fn march_starts<const PLANES: bool>(
     x0: u32,
     y0: u32,
-    at: I32s,
     z: F32s,
     normals: &[Vec3],
     c: &SsroConstants,
@@ -979,19 +1012,14 @@ fn march_starts<const PLANES: bool>(
     // `f32::max(v, 0.0)` for what these lanes can hold (NaN gives 0 as there).
     let max0 = |v: F32s| v.simd_gt(zero).select(v, zero);
     let (x, y) = block_xy(x0, y0);
-    let (dx_l, dy_l) = block_offsets();
     let surface = z.simd_gt(splat(ssro::NO_SURFACE));
     // reconstruct_with: the pixel rays `q` (as march_direction and march_limit take
     // them), and `p` on them.
-    let qx = gather::gather(rays.columns(), I32s::splat(x0 as i32) + dx_l);
-    let qy = gather::gather(rays.rows(), I32s::splat(y0 as i32) + dy_l);
+    let (qx, qy) = block_rays(rays.columns(), rays.rows(), x0 as usize, y0 as usize);
     let (px, py, pz) = (qx * z, qy * z, -z);
     // n = normal.normalize()
-    let flat: &[f32] = wide::bytemuck::cast_slice(normals);
-    let xyz = at * I32s::splat(3);
-    let nx = gather::gather(flat, xyz);
-    let ny = gather::gather(flat, xyz + I32s::splat(1));
-    let nz = gather::gather(flat, xyz + I32s::splat(2));
+    let w = c.width as usize;
+    let [nx, ny, nz] = block_vectors(normals, y0 as usize * w + x0 as usize, w);
     let len2 = nx * nx + ny * ny + nz * nz;
     // GBuffer::pixel_is_valid, on the values read here: `len2` is its `length_squared`.
     let inf = splat(f32::INFINITY);
@@ -1103,7 +1131,7 @@ mod gather {
 
     /// `[data[idx[0]], .., data[idx[LANES - 1]]]`; panics if an index is out of bounds,
     /// as indexing does.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn gather(data: &[f32], idx: I32s) -> F32s {
         gather_masked(data, idx, wide::bytemuck::cast(I32s::splat(-1)))
     }
