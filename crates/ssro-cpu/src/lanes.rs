@@ -40,7 +40,8 @@
 //! the image read nothing. Every index it reads is checked against the slice
 //! (`gather_masked`) or lies in the image by construction (`gather_texels`, the march's
 //! reads: a position inside the image has a texel inside it). Without AVX2 they are
-//! indexed reads. The lane count is fixed when the crate is
+//! indexed reads. The set-up's own reads (a block's depths, pixel rays and normals) are
+//! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed when the crate is
 //! compiled, by `target_feature = "avx512f"`: the workspace builds for the CPU that
 //! builds it (`.cargo/config.toml`).
 
