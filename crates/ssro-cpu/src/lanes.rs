@@ -223,7 +223,9 @@ pub fn visibility_band<T: Tally>(
         let bw = (w - x0).min(BLOCK_W);
         if bw == BLOCK_W && whole {
             // A whole block: its depths as one vector, for the sky test and the set-up.
-            let z = block_values(depth, first + x0, w);
+            // The block's first pixel, as an index into the image.
+            let k = first + x0;
+            let z = block_values(depth, k, w);
             if z.simd_gt(F32s::splat(ssro::NO_SURFACE)).to_bitmask() == 0 {
                 // Background only (30% of the dragon's blocks): no set-up to make, and
                 // `GBuffer::pixel_is_valid` asks no more than the depth's check.
@@ -231,9 +233,9 @@ pub fn visibility_band<T: Tally>(
                 return Block::Background { valid };
             }
             if planes {
-                march_starts::<true>(x0 as u32, y0, z, normals, c, rays, st);
+                march_starts::<true>(x0 as u32, y0, k, z, normals, c, rays, st);
             } else {
-                march_starts::<false>(x0 as u32, y0, z, normals, c, rays, st);
+                march_starts::<false>(x0 as u32, y0, k, z, normals, c, rays, st);
             }
             Block::March
         } else {
@@ -937,18 +939,23 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
 /// The set-up reads rows, not gathers: an independent 16-lane `vgatherdps` took about
 /// 19 ns from L1 on the 2-core Xeon we measure on (2 GHz), 16 scalar reads into a
 /// vector 31. Depths, pixel rays and normals read as rows made the pass 5-6% faster on
-/// the dragon with 16 lanes (8% with 8), 1-4% on the nave and cathedral (median
+/// the dragon with 16 lanes (8% with 8), 0-4% on the nave and cathedral (median
 /// per-rep ratios in one process, both orders).
 #[inline(always)]
 fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
-    let row = |r: usize| -> [f32; BLOCK_W] {
+    let rows = block_rows(data, first, stride);
+    F32s::new(std::array::from_fn(|l| rows[l / BLOCK_W][l % BLOCK_W]))
+}
+
+/// The [`BAND`] rows of [`BLOCK_W`] items of the block, as [`block_values`] reads them.
+#[inline(always)]
+fn block_rows<T: Copy>(data: &[T], first: usize, stride: usize) -> [[T; BLOCK_W]; BAND] {
+    std::array::from_fn(|r| {
         let from = first + r * stride;
         data[from..from + BLOCK_W]
             .try_into()
             .expect("a row of the block")
-    };
-    let rows: [[f32; BLOCK_W]; BAND] = std::array::from_fn(row);
-    F32s::new(std::array::from_fn(|l| rows[l / BLOCK_W][l % BLOCK_W]))
+    })
 }
 
 /// The pixel rays of the block from `(x0, y0)`: column `x0 + l % BLOCK_W` of `columns`
@@ -968,13 +975,7 @@ fn block_rays(columns: &[f32], rows: &[f32], x0: usize, y0: usize) -> (F32s, F32
 /// [`block_values`] of an image of vectors: their `x`, `y` and `z` as vectors.
 #[inline(always)]
 fn block_vectors(data: &[Vec3], first: usize, stride: usize) -> [F32s; 3] {
-    let row = |r: usize| -> [Vec3; BLOCK_W] {
-        let from = first + r * stride;
-        data[from..from + BLOCK_W]
-            .try_into()
-            .expect("a row of the block")
-    };
-    let rows: [[Vec3; BLOCK_W]; BAND] = std::array::from_fn(row);
+    let rows = block_rows(data, first, stride);
     let at = |l: usize| rows[l / BLOCK_W][l % BLOCK_W];
     [
         F32s::new(std::array::from_fn(|l| at(l).x)),
@@ -993,7 +994,8 @@ fn depth_ok(z: F32s) -> F32s {
 /// [`march_start`] and, with `PLANES`, [`cone_half_space`] of the block of pixels from
 /// `(x0, y0)` at once: every operation of the scalar functions, in their order, on the
 /// lanes (a test holds them equal bit for bit), but for those whose result is known
-/// exactly (below). `z` are the block's depths; `normals` are the image's.
+/// exactly (below). `k` is the index of the block's first pixel in the image, `z` the
+/// block's depths; `normals` are the image's.
 ///
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made.
@@ -1002,6 +1004,7 @@ fn depth_ok(z: F32s) -> F32s {
 fn march_starts<const PLANES: bool>(
     x0: u32,
     y0: u32,
+    k: usize,
     z: F32s,
     normals: &[Vec3],
     c: &SsroConstants,
@@ -1019,8 +1022,7 @@ fn march_starts<const PLANES: bool>(
     let (qx, qy) = block_rays(rays.columns(), rays.rows(), x0 as usize, y0 as usize);
     let (px, py, pz) = (qx * z, qy * z, -z);
     // n = normal.normalize()
-    let w = c.width as usize;
-    let [nx, ny, nz] = block_vectors(normals, y0 as usize * w + x0 as usize, w);
+    let [nx, ny, nz] = block_vectors(normals, k, c.width as usize);
     let len2 = nx * nx + ny * ny + nz * nz;
     // GBuffer::pixel_is_valid, on the values read here: `len2` is its `length_squared`.
     let inf = splat(f32::INFINITY);
