@@ -35,17 +35,15 @@
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! Reads of scattered values are in `mod gather`, the workspace's one `unsafe` code. A
-//! step's depths are read lane by lane without bounds checks (`read_texels`): each lies
-//! in the image by construction (a position inside the image has a texel inside it), and
-//! lanes that do not march or whose sample is outside the image read the image's first
-//! texel and give 0.0. On the Xeon we measure on these reads beat one `vgatherdps`,
-//! which costs about 18 ns there even with an empty mask. The empty-space tests' tile
-//! minima are one masked gather (AVX-512 or AVX2; indexed reads without AVX2), every
-//! index checked against the slice (`gather_masked`). The set-up's own reads (a block's
-//! depths, pixel rays and normals) are rows of [`BLOCK_W`] values (`block_values`). The
-//! lane count is fixed when the crate is compiled, by `target_feature = "avx512f"`: the
-//! workspace builds for the CPU that builds it (`.cargo/config.toml`).
+//! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`mod gather`, the
+//! workspace's one `unsafe` code): lanes that do not march or whose sample is outside
+//! the image read nothing. Every index it reads is checked against the slice
+//! (`gather_masked`) or lies in the image by construction (`gather_texels`, the march's
+//! reads: a position inside the image has a texel inside it). Without AVX2 they are
+//! indexed reads. The set-up's own reads (a block's depths, pixel rays and normals) are
+//! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed when the crate is
+//! compiled, by `target_feature = "avx512f"`: the workspace builds for the CPU that
+//! builds it (`.cargo/config.toml`).
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -445,8 +443,8 @@ impl Starts {
 ///
 /// Neighbouring pixels march along nearly the same line, so one step's reads lie
 /// near each other in the image, and no lane waits for another pixel's set-up. The reads
-/// of step `i + 1` are made before the arithmetic of step `i`, so that their latency
-/// overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
+/// of step `i + 1` are made before the arithmetic of step `i`, so that the gather's
+/// latency overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
 /// of 25 alternated runs: a small gain on this noisy machine).
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
@@ -512,7 +510,8 @@ fn march_group<T: Tally>(
         // not negative, so truncation is its floor: the texel the scalar march reads.
         // Outside, column, row and index are meaningless and never read or tested.
         let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
-        let (tx, ty, texel, z, inside) = gather::read_texels(depth, c.width, c.height, x, y, mask);
+        let (tx, ty, texel, z, inside) =
+            gather::gather_texels(depth, c.width, c.height, x, y, mask);
         Fetched {
             tx,
             ty,
@@ -523,7 +522,7 @@ fn march_group<T: Tally>(
         }
     };
     let exists = |i: u32| wide::bytemuck::cast::<I32s, F32s>(I32s::splat(i as i32).simd_lt(count));
-    // Step `i`'s texels, read one step ahead so that the reads' latency overlaps the
+    // Step `i`'s texels, read one step ahead so that the gather's latency overlaps the
     // previous step's arithmetic. They were read for the lanes marching before that
     // step's verdicts, a superset of those marching now.
     let mut ahead: Option<Fetched> = None;
@@ -1174,20 +1173,14 @@ mod gather {
     /// their floors inside the image), the texel's index, whether the position lies in
     /// the image ([`in_bounds`]), and the texel's value where it does and `mask` is set,
     /// else 0.0. Outside the image column, row and index are meaningless. Panics where
-    /// `image` holds fewer than `width * height` values, or none.
+    /// `image` holds fewer than `width * height` values.
     ///
     /// The indices it reads need no check of their own: a lane in the image has
     /// `0 <= x < width`, so its column `0 <= tx <= width - 1` (both exact in `f32`, at
     /// most 2^24), likewise its row, and its index `ty width + tx` lies in
     /// `0..width * height`, which fits an `i32` and the slice (asserted).
-    ///
-    /// The values are read one lane at a time, not by a `vgatherdps`: on the Xeon we
-    /// measure on, a 16-lane gather costs about 18 ns even with no lane in its mask, and
-    /// the pass was 3-6% faster with these reads (median per-rep ratios, alternated in
-    /// one process, both orders; 2-7% with 8 lanes). With bounds checks on each read it
-    /// was 3-5% slower than without, no faster than the gather.
     #[inline(always)]
-    pub fn read_texels(
+    pub fn gather_texels(
         image: &[f32],
         width: u32,
         height: u32,
@@ -1202,22 +1195,14 @@ mod gather {
             "image of {width}x{height} texels"
         );
         assert!(texels <= image.len() as u64, "image slice too short");
-        assert!(!image.is_empty(), "an empty image");
         let inside = in_bounds(x, y, width, height);
         let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
         let texel = ty * I32s::splat(width as i32) + tx;
         let read = mask & inside;
-        // Lanes that do not read read index 0 (no branch per lane), then give 0.0.
-        let reads: I32s = wide::bytemuck::cast(read);
-        let at = (texel & reads).to_array();
         // SAFETY: every lane in `read` lies in the image, so its index lies in
-        // `0..width * height` and in `image` (see above); the other lanes read index 0,
-        // which lies in `image` (not empty, asserted).
+        // `0..width * height` and in `image` (see above).
         #[allow(unsafe_code)]
-        let v = F32s::new(std::array::from_fn(|l| unsafe {
-            *image.get_unchecked(at[l] as usize)
-        }));
-        let z = read.select(v, F32s::ZERO);
+        let z = unsafe { read_lanes(image, texel, read) };
         (tx, ty, texel, z, inside)
     }
 
@@ -1289,7 +1274,7 @@ mod gather {
 
 #[cfg(test)]
 mod tests {
-    use super::gather::{gather, gather_masked, read_texels};
+    use super::gather::{gather, gather_masked, gather_texels};
     use super::{F32s, I32s, Screen, LANES};
     use glam::Vec3;
     use ssro_core::camera::Projection;
@@ -1507,7 +1492,7 @@ mod tests {
         // Every lane but 15 reads.
         let all: u32 = (1 << LANES) - 1;
         let mask = lanes(all & !(1 << 15));
-        let (tx, ty, texel, z, inside) = read_texels(&image, w, h, x, y, mask);
+        let (tx, ty, texel, z, inside) = gather_texels(&image, w, h, x, y, mask);
         let (tx, ty, texel, z) = (tx.to_array(), ty.to_array(), texel.to_array(), z.to_array());
         let inside = inside.to_bitmask();
         for l in 0..LANES {
@@ -1527,18 +1512,10 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "an empty image")]
-    fn texel_reads_refuse_an_empty_image() {
-        // Lanes that read nothing read index 0, which an empty slice does not have.
-        let zero = F32s::ZERO;
-        read_texels(&[], 0, 5, zero, zero, lanes(1));
-    }
-
-    #[test]
     #[should_panic(expected = "image slice too short")]
     fn texel_reads_check_the_image_size() {
         let image = [1.0f32; 34];
         let zero = F32s::ZERO;
-        read_texels(&image, 7, 5, zero, zero, lanes(1));
+        gather_texels(&image, 7, 5, zero, zero, lanes(1));
     }
 }
