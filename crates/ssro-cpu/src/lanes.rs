@@ -41,9 +41,14 @@
 //! (`gather_masked`) or lies in the image by construction (`gather_texels`, the march's
 //! reads: a position inside the image has a texel inside it). Without AVX2 they are
 //! indexed reads. The set-up's own reads (a block's depths, pixel rays and normals) are
-//! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed when the crate is
-//! compiled, by `target_feature = "avx512f"`: the workspace builds for the CPU that
-//! builds it (`.cargo/config.toml`).
+//! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed
+//! when the crate is compiled, by `target_feature = "avx512f"`: the workspace builds for
+//! the CPU that builds it (`.cargo/config.toml`).
+//!
+//! The ratios quoted in this module's docs were mostly measured with both variants in
+//! one function behind a runtime switch, which changes how both compile; one such
+//! result was reversed when the variants were built as separate instances (a
+//! `const` generic chosen in `passes.rs`). Treat a few percent as unconfirmed.
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -936,11 +941,11 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
 /// by row, `stride` values a row: its [`BAND`] rows of [`BLOCK_W`] values each, read as
 /// rows. Panics where the block's last row does not fit in `data`.
 ///
-/// The set-up reads rows, not gathers: an independent 16-lane `vgatherdps` took about
-/// 19 ns from L1 on the 2-core Xeon we measure on (2 GHz), 16 scalar reads into a
-/// vector 31. Depths, pixel rays and normals read as rows made the pass 5-6% faster on
-/// the dragon with 16 lanes (8% with 8), 0-4% on the nave and cathedral (median
-/// per-rep ratios in one process, both orders).
+/// The set-up reads rows, not gathers: on the 2-core Xeon VM we measure on, a 16-lane
+/// `vgatherdps` costs 17-19 ns from L1 whatever its mask, 16 scalar reads put into a
+/// vector 23-26 ns. Against the six gathers this replaced, two binaries run alternately
+/// (6 pairs each): dragon faster in 5 (median ratio 0.94), nave in 5 (0.955), the
+/// cathedral mixed (0.99).
 #[inline(always)]
 fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
     let rows = block_rows(data, first, stride);
