@@ -35,12 +35,13 @@
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! The depth reads of a step are one masked gather, AVX-512 or AVX2 (`mod gather`, the
-//! workspace's one `unsafe` code): lanes that do not march or whose sample is outside
-//! the image read nothing. Every index it reads is checked against the slice
-//! (`gather_masked`) or lies in the image by construction (`gather_texels`, the march's
-//! reads: a position inside the image has a texel inside it). Without AVX2 they are
-//! indexed reads. The set-up's own reads (a block's depths, pixel rays and normals) are
+//! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's depths
+//! (`gather_texels`) are one masked `vgatherdps` with 16 lanes and 8 unchecked reads with
+//! 8 (faster on the AMD VM we measure on, whose gather is slow); each lies in the image
+//! by construction (a position inside the image has a texel inside it), and lanes that do
+//! not march or whose sample is outside the image give 0.0. The empty-space tests' tile
+//! minima are one masked gather, AVX-512 or AVX2 (indexed reads without AVX2), every
+//! index checked against the slice (`gather_masked`). The set-up's own reads (a block's depths, pixel rays and normals) are
 //! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed
 //! when the crate is compiled, by `target_feature = "avx512f"`: the workspace builds for
 //! the CPU that builds it (`.cargo/config.toml`).
@@ -1178,12 +1179,20 @@ mod gather {
     /// their floors inside the image), the texel's index, whether the position lies in
     /// the image ([`in_bounds`]), and the texel's value where it does and `mask` is set,
     /// else 0.0. Outside the image column, row and index are meaningless. Panics where
-    /// `image` holds fewer than `width * height` values.
+    /// `image` holds fewer than `width * height` values, or none.
     ///
     /// The indices it reads need no check of their own: a lane in the image has
     /// `0 <= x < width`, so its column `0 <= tx <= width - 1` (both exact in `f32`, at
     /// most 2^24), likewise its row, and its index `ty width + tx` lies in
     /// `0..width * height`, which fits an `i32` and the slice (asserted).
+    ///
+    /// With 16 lanes (AVX-512) the values are one masked `vgatherdps`; with 8 they are
+    /// read lane by lane. On the AMD EPYC VM (AVX2, no AVX-512) we measure on, an 8-lane
+    /// `vgatherdps` from L1 costs about 15 ns, mask empty or not, and 8 scalar reads
+    /// into a vector about 7 ns (C probes); the pass was 2-5% faster with lane reads
+    /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
+    /// one process, both orders: dragon 0.96-0.98, nave 0.95-0.97, cathedral 0.95-0.96).
+    /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
     #[inline(always)]
     pub fn gather_texels(
         image: &[f32],
@@ -1200,14 +1209,30 @@ mod gather {
             "image of {width}x{height} texels"
         );
         assert!(texels <= image.len() as u64, "image slice too short");
+        assert!(!image.is_empty(), "an empty image");
         let inside = in_bounds(x, y, width, height);
         let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
         let texel = ty * I32s::splat(width as i32) + tx;
         let read = mask & inside;
+        #[cfg(target_feature = "avx512f")]
         // SAFETY: every lane in `read` lies in the image, so its index lies in
         // `0..width * height` and in `image` (see above).
         #[allow(unsafe_code)]
         let z = unsafe { read_lanes(image, texel, read) };
+        #[cfg(not(target_feature = "avx512f"))]
+        let z = {
+            // Lanes that do not read read index 0 (no branch per lane), then give 0.0.
+            let reads: I32s = wide::bytemuck::cast(read);
+            let at = (texel & reads).to_array();
+            // SAFETY: every lane in `read` lies in the image, so its index lies in
+            // `0..width * height` and in `image` (see above); the other lanes read index
+            // 0, which lies in `image` (not empty, asserted).
+            #[allow(unsafe_code)]
+            let v = super::lanes_of(std::array::from_fn(|l| unsafe {
+                *image.get_unchecked(at[l] as usize)
+            }));
+            read.select(v, F32s::ZERO)
+        };
         (tx, ty, texel, z, inside)
     }
 
@@ -1514,6 +1539,15 @@ mod tests {
                 assert_eq!(z[l], 0.0, "lane {l} outside the image reads nothing");
             }
         }
+    }
+
+    #[test]
+    #[should_panic(expected = "an empty image")]
+    fn texel_reads_refuse_an_empty_image() {
+        // With 8 lanes the lanes that read nothing read index 0, which an empty slice
+        // does not have; every build refuses it alike.
+        let zero = F32s::ZERO;
+        gather_texels(&[], 0, 5, zero, zero, lanes(1));
     }
 
     #[test]
