@@ -3,6 +3,11 @@
 // Writes linear depth (R32Float, 0 where empty), the view-space unit normal
 // (Rgba32Float; reversed on back faces of double-sided materials, as glTF specifies) and
 // the material index (R32Uint). Rasterization samples pixel centres; nothing is culled.
+//
+// Where the adapter cannot render to 32-bit float targets (GBufferFormats::Bits in
+// crates/ssro-gpu/src/gbuffer.rs), the `_bits` entry points write the same floats'
+// bits into R32Uint / Rgba32Uint targets instead, and gbuffer_unpack.wgsl copies them
+// into the float textures: the same values bit for bit.
 
 struct GBufferUniform {
     view: mat4x4<f32>,
@@ -43,8 +48,8 @@ fn gbuffer_vs(v: VertexIn) -> VertexOut {
     return out;
 }
 
-@fragment
-fn gbuffer_fs(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
+// What both fragment entry points write.
+fn gbuffer_out(v: VertexOut, front: bool) -> GBufferOut {
     var out: GBufferOut;
     var n = normalize(v.view_normal);
     if (!front && double_sided[v.material] != 0u) {
@@ -53,6 +58,28 @@ fn gbuffer_fs(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
     out.depth = vec4<f32>(-v.view_pos.z, 0.0, 0.0, 0.0);
     out.normal = vec4<f32>(n, 0.0);
     out.material = vec4<u32>(v.material, 0u, 0u, 0u);
+    return out;
+}
+
+@fragment
+fn gbuffer_fs(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferOut {
+    return gbuffer_out(v, front);
+}
+
+struct GBufferBitsOut {
+    @location(0) depth: vec4<u32>,
+    @location(1) normal: vec4<u32>,
+    @location(2) material: vec4<u32>,
+}
+
+// gbuffer_fs, each float written as its bits.
+@fragment
+fn gbuffer_fs_bits(v: VertexOut, @builtin(front_facing) front: bool) -> GBufferBitsOut {
+    let g = gbuffer_out(v, front);
+    var out: GBufferBitsOut;
+    out.depth = bitcast<vec4<u32>>(g.depth);
+    out.normal = bitcast<vec4<u32>>(g.normal);
+    out.material = g.material;
     return out;
 }
 
@@ -78,5 +105,25 @@ fn gbuffer_peel_fs(v: VertexOut) -> PeelOut {
     }
     var out: PeelOut;
     out.depth = vec4<f32>(z, 0.0, 0.0, 0.0);
+    return out;
+}
+
+// The first layer's linear depth as bits (GBufferFormats::Bits), read by the peel pass.
+@group(0) @binding(3) var first_depth_bits: texture_2d<u32>;
+
+struct PeelBitsOut {
+    @location(0) depth: vec4<u32>,
+}
+
+// gbuffer_peel_fs on bits: the same test on the same floats, the depth written as bits.
+@fragment
+fn gbuffer_peel_fs_bits(v: VertexOut) -> PeelBitsOut {
+    let z1 = bitcast<f32>(textureLoad(first_depth_bits, vec2<i32>(floor(v.clip.xy)), 0).r);
+    let z = -v.view_pos.z;
+    if (!(z > z1 * (1.0 + PEEL_EPSILON))) {
+        discard;
+    }
+    var out: PeelBitsOut;
+    out.depth = vec4<u32>(bitcast<u32>(z), 0u, 0u, 0u);
     return out;
 }

@@ -1,6 +1,6 @@
 //! Headless device creation on any adapter.
 
-use crate::{GpuError, Result};
+use crate::{GBufferFormats, GpuError, Result};
 
 /// A headless wgpu device and queue, and which adapter they run on.
 pub struct GpuContext {
@@ -13,6 +13,9 @@ pub struct GpuContext {
     /// Optional features enabled on the device (timestamp queries, adapter-specific
     /// format features) where the adapter has them.
     pub features: wgpu::Features,
+    /// How the G-buffer pass writes its float targets on this adapter
+    /// ([`GBufferFormats::for_adapter`]).
+    pub gbuffer_formats: GBufferFormats,
 }
 
 impl GpuContext {
@@ -85,6 +88,7 @@ impl GpuContext {
             queue,
             adapter_info: info,
             features,
+            gbuffer_formats: GBufferFormats::for_adapter(&adapter),
         })
     }
 

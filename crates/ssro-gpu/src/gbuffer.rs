@@ -6,7 +6,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
 use crate::textures::{texture, UploadedGBuffer};
-use crate::{GpuContext, Result};
+use crate::{GpuContext, GpuError, Result};
 
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
@@ -70,6 +70,47 @@ struct GBufferUniform {
     clip_from_view: [[f32; 4]; 4],
 }
 
+/// How [`GBufferPass`] writes the G-buffer's float targets (linear depth, `R32Float`, and
+/// normal, `Rgba32Float`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GBufferFormats {
+    /// Straight into float colour targets.
+    Float,
+    /// As their bits into `R32Uint` / `Rgba32Uint` targets, then a compute pass
+    /// (`gbuffer_unpack.wgsl`) copies the bits into the float textures: the same values
+    /// bit for bit. For adapters that cannot render to 32-bit float targets, such as
+    /// wgpu's GL backend on a desktop GL context (Mesa's llvmpipe among them: wgpu finds
+    /// float colour buffers there only through extensions that such a context does not
+    /// list).
+    Bits,
+}
+
+impl GBufferFormats {
+    /// [`GBufferFormats::Float`] where `adapter` can render to `R32Float` and
+    /// `Rgba32Float`, else [`GBufferFormats::Bits`].
+    pub fn for_adapter(adapter: &wgpu::Adapter) -> Self {
+        let renders = |f| {
+            adapter
+                .get_texture_format_features(f)
+                .allowed_usages
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
+        };
+        if renders(wgpu::TextureFormat::R32Float) && renders(wgpu::TextureFormat::Rgba32Float) {
+            GBufferFormats::Float
+        } else {
+            GBufferFormats::Bits
+        }
+    }
+}
+
+/// The integer targets of [`GBufferFormats::Bits`]: the bits of depth, normal and the
+/// second layer's depth, as rendered.
+struct BitTargets {
+    depth: wgpu::Texture,
+    normal: wgpu::Texture,
+    depth2: Option<wgpu::Texture>,
+}
+
 /// The G-buffer targets of one size: the three colour targets of [`UploadedGBuffer`]
 /// plus the hardware depth buffer used for the z-test, and optionally the second layer
 /// (`gbuffer.depth2`) with its own z-buffer.
@@ -81,54 +122,112 @@ pub struct GBufferTargets {
     /// `Depth32Float` z-buffer with reversed Z (near = 1, far = 0, cleared to 0): a
     /// float depth buffer keeps its precision at every distance only this way round.
     pub zbuffer: wgpu::Texture,
+    /// With [`GBufferFormats::Bits`], what the raster writes before the unpack.
+    bits: Option<BitTargets>,
 }
 
 impl GBufferTargets {
-    /// Allocates targets of `width x height`, with a second depth layer if asked.
+    /// Allocates targets of `width x height`, with a second depth layer if asked, in
+    /// the formats of `ctx`'s adapter ([`GpuContext::gbuffer_formats`]).
     pub fn with_layers(ctx: &GpuContext, width: u32, height: u32, second_layer: bool) -> Self {
-        let mut t = Self::new(ctx, width, height);
-        if second_layer {
-            let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC;
-            t.gbuffer.depth2 = Some(texture(
-                ctx,
-                "gbuffer depth2",
-                width,
-                height,
-                wgpu::TextureFormat::R32Float,
-                usage,
-            ));
-            t.zbuffer2 = Some(texture(
-                ctx,
-                "z-buffer 2",
-                width,
-                height,
-                wgpu::TextureFormat::Depth32Float,
-                wgpu::TextureUsages::RENDER_ATTACHMENT,
-            ));
-        }
-        t
+        // The adapter renders its own formats: nothing here can fail validation.
+        Self::allocate(ctx, width, height, second_layer, ctx.gbuffer_formats)
     }
 
-    /// Allocates targets of `width x height`.
+    /// Allocates targets of `width x height` in the formats of `ctx`'s adapter.
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Self {
-        GBufferTargets {
-            zbuffer2: None,
-            gbuffer: UploadedGBuffer::new(
+        Self::with_layers(ctx, width, height, false)
+    }
+
+    /// [`GBufferTargets::with_layers`] for a [`GBufferPass`] made with `formats`; an
+    /// error where the adapter cannot make them ([`GBufferFormats::Float`] on an adapter
+    /// that cannot render to float targets).
+    pub fn with_formats(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        second_layer: bool,
+        formats: GBufferFormats,
+    ) -> Result<Self> {
+        scoped(&ctx.device, "gbuffer targets", || {
+            Self::allocate(ctx, width, height, second_layer, formats)
+        })
+    }
+
+    fn allocate(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        second_layer: bool,
+        formats: GBufferFormats,
+    ) -> Self {
+        use wgpu::TextureUsages as U;
+        let bits = formats == GBufferFormats::Bits;
+        // The float textures are render targets, or with bits the unpack's output.
+        let float_usage = if bits {
+            U::STORAGE_BINDING
+        } else {
+            U::RENDER_ATTACHMENT
+        };
+        let gbuffer =
+            UploadedGBuffer::with_usages(ctx, width, height, float_usage, U::RENDER_ATTACHMENT);
+        let raw = |label, format| {
+            texture(
                 ctx,
+                label,
                 width,
                 height,
-                wgpu::TextureUsages::RENDER_ATTACHMENT,
-            ),
+                format,
+                U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
+            )
+        };
+        let mut t = GBufferTargets {
+            gbuffer,
+            zbuffer2: None,
             zbuffer: texture(
                 ctx,
                 "z-buffer",
                 width,
                 height,
                 wgpu::TextureFormat::Depth32Float,
-                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+                U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
             ),
+            bits: bits.then(|| BitTargets {
+                depth: raw("gbuffer depth bits", wgpu::TextureFormat::R32Uint),
+                normal: raw("gbuffer normal bits", wgpu::TextureFormat::Rgba32Uint),
+                depth2: None,
+            }),
+        };
+        if second_layer {
+            t.gbuffer.depth2 = Some(texture(
+                ctx,
+                "gbuffer depth2",
+                width,
+                height,
+                wgpu::TextureFormat::R32Float,
+                float_usage | U::TEXTURE_BINDING | U::COPY_SRC,
+            ));
+            if let Some(b) = &mut t.bits {
+                b.depth2 = Some(raw("gbuffer depth2 bits", wgpu::TextureFormat::R32Uint));
+            }
+            t.zbuffer2 = Some(texture(
+                ctx,
+                "z-buffer 2",
+                width,
+                height,
+                wgpu::TextureFormat::Depth32Float,
+                U::RENDER_ATTACHMENT,
+            ));
+        }
+        t
+    }
+
+    /// The formats these targets were made for.
+    pub fn formats(&self) -> GBufferFormats {
+        if self.bits.is_some() {
+            GBufferFormats::Bits
+        } else {
+            GBufferFormats::Float
         }
     }
 }
@@ -139,13 +238,63 @@ pub struct GBufferPass {
     layout: wgpu::BindGroupLayout,
     peel: wgpu::RenderPipeline,
     peel_layout: wgpu::BindGroupLayout,
+    formats: GBufferFormats,
+    /// With [`GBufferFormats::Bits`]: the unpack of one channel and of four, and their
+    /// layouts.
+    unpack: Option<[(wgpu::ComputePipeline, wgpu::BindGroupLayout); 2]>,
 }
 
 impl GBufferPass {
-    /// Builds the pipelines (G-buffer and depth peeling) on `device`.
-    pub fn new(device: &wgpu::Device) -> Result<Self> {
-        use crate::layout::{layouts, storage, texture, uniform};
+    /// Builds the pipelines (G-buffer and depth peeling) on `device`, writing its float
+    /// targets as `formats` says: [`GpuContext::gbuffer_formats`] for a
+    /// [`GpuContext`]'s device, [`GBufferFormats::for_adapter`] for your own.
+    pub fn new(device: &wgpu::Device, formats: GBufferFormats) -> Result<Self> {
+        use crate::layout::{
+            compute_pipeline, layouts, storage, storage_texture, texture, uniform,
+        };
         let module = crate::shaders::create(device, "gbuffer")?;
+        let bits = formats == GBufferFormats::Bits;
+        let (depth_format, normal_format) = if bits {
+            (
+                wgpu::TextureFormat::R32Uint,
+                wgpu::TextureFormat::Rgba32Uint,
+            )
+        } else {
+            (
+                wgpu::TextureFormat::R32Float,
+                wgpu::TextureFormat::Rgba32Float,
+            )
+        };
+        let suffix = if bits { "_bits" } else { "" };
+        let (fs, peel_fs) = (
+            format!("gbuffer_fs{suffix}"),
+            format!("gbuffer_peel_fs{suffix}"),
+        );
+        let unpack = if bits {
+            let module = crate::shaders::create(device, "gbuffer_unpack")?;
+            let uint = wgpu::TextureSampleType::Uint;
+            let input = texture(0, wgpu::ShaderStages::COMPUTE, uint);
+            Some(scoped(device, "gbuffer unpack pipeline", || {
+                [
+                    compute_pipeline(
+                        device,
+                        "gbuffer unpack r",
+                        &module,
+                        "gbuffer_unpack_r",
+                        &[input, storage_texture(1, wgpu::TextureFormat::R32Float)],
+                    ),
+                    compute_pipeline(
+                        device,
+                        "gbuffer unpack rgba",
+                        &module,
+                        "gbuffer_unpack_rgba",
+                        &[input, storage_texture(2, wgpu::TextureFormat::Rgba32Float)],
+                    ),
+                ]
+            })?)
+        } else {
+            None
+        };
         let target = |format| {
             Some(wgpu::ColorTargetState {
                 format,
@@ -207,33 +356,37 @@ impl GBufferPass {
             let pipeline = raster(
                 "gbuffer",
                 &pl,
-                "gbuffer_fs",
+                &fs,
                 &[
-                    target(wgpu::TextureFormat::R32Float),
-                    target(wgpu::TextureFormat::Rgba32Float),
+                    target(depth_format),
+                    target(normal_format),
                     target(wgpu::TextureFormat::R32Uint),
                 ],
             );
-            let float = wgpu::TextureSampleType::Float { filterable: false };
+            // The first layer's depth: floats at binding 2, or their bits at binding 3.
+            let first = if bits {
+                texture(
+                    3,
+                    wgpu::ShaderStages::FRAGMENT,
+                    wgpu::TextureSampleType::Uint,
+                )
+            } else {
+                let float = wgpu::TextureSampleType::Float { filterable: false };
+                texture(2, wgpu::ShaderStages::FRAGMENT, float)
+            };
             let (peel_layout, peel_pl) = layouts(
                 device,
                 "gbuffer peel",
-                &[
-                    uniform(0, wgpu::ShaderStages::VERTEX),
-                    texture(2, wgpu::ShaderStages::FRAGMENT, float),
-                ],
+                &[uniform(0, wgpu::ShaderStages::VERTEX), first],
             );
-            let peel = raster(
-                "gbuffer peel",
-                &peel_pl,
-                "gbuffer_peel_fs",
-                &[target(wgpu::TextureFormat::R32Float)],
-            );
+            let peel = raster("gbuffer peel", &peel_pl, &peel_fs, &[target(depth_format)]);
             GBufferPass {
                 pipeline,
                 layout,
                 peel,
                 peel_layout,
+                formats,
+                unpack,
             }
         })
     }
@@ -249,12 +402,27 @@ impl GBufferPass {
         targets: &GBufferTargets,
     ) -> Result<()> {
         camera.validate()?;
+        if targets.formats() != self.formats {
+            return Err(GpuError::Validation {
+                stage: "gbuffer targets",
+                message: format!(
+                    "targets made for {:?} given to a G-buffer pass made for {:?}",
+                    targets.formats(),
+                    self.formats
+                ),
+            });
+        }
         let uniform = GBufferUniform {
             view: camera.view().to_cols_array_2d(),
             clip_from_view: camera.clip_from_view_reversed_z().to_cols_array_2d(),
         };
         let g = &targets.gbuffer;
-        let views = [&g.depth, &g.normal, &g.material, &targets.zbuffer]
+        // What the raster writes: the float textures, or their bits' targets.
+        let (depth, normal, depth2) = match &targets.bits {
+            Some(b) => (&b.depth, &b.normal, b.depth2.as_ref()),
+            None => (&g.depth, &g.normal, g.depth2.as_ref()),
+        };
+        let views = [depth, normal, &g.material, &targets.zbuffer]
             .map(|t| t.create_view(&Default::default()));
         // One uniform buffer serves both passes.
         let (bind_group, buf) = scoped(device, "gbuffer bind group", || {
@@ -328,9 +496,9 @@ impl GBufferPass {
             attach(&views[2], u32::MAX as f64),
         ];
         draw("gbuffer", &self.pipeline, &bind_group, &colors, &views[3]);
-        if let (Some(d2), Some(z2)) = (&g.depth2, &targets.zbuffer2) {
+        if let (Some(d2), Some(z2)) = (depth2, &targets.zbuffer2) {
             // Depth peeling: the nearest surface behind the first layer.
-            let first = g.depth.create_view(&Default::default());
+            let first = depth.create_view(&Default::default());
             let (d2v, z2v) = (
                 d2.create_view(&Default::default()),
                 z2.create_view(&Default::default()),
@@ -345,7 +513,7 @@ impl GBufferPass {
                             resource: buf.as_entire_binding(),
                         },
                         wgpu::BindGroupEntry {
-                            binding: 2,
+                            binding: if targets.bits.is_some() { 3 } else { 2 },
                             resource: wgpu::BindingResource::TextureView(&first),
                         },
                     ],
@@ -358,6 +526,42 @@ impl GBufferPass {
                 &[attach(&d2v, 0.0)],
                 &z2v,
             );
+        }
+        if let (Some(b), Some([r, rgba])) = (&targets.bits, &self.unpack) {
+            // The bits into the float textures, each pair the same size.
+            let mut jobs = vec![(&b.depth, &g.depth, r, 1), (&b.normal, &g.normal, rgba, 2)];
+            if let (Some(from), Some(to)) = (&b.depth2, &g.depth2) {
+                jobs.push((from, to, r, 1));
+            }
+            for (from, to, (pipeline, layout), out) in jobs {
+                let (fv, tv) = (
+                    from.create_view(&Default::default()),
+                    to.create_view(&Default::default()),
+                );
+                let group = scoped(device, "gbuffer unpack bind group", || {
+                    device.create_bind_group(&wgpu::BindGroupDescriptor {
+                        label: Some("gbuffer unpack"),
+                        layout,
+                        entries: &[
+                            wgpu::BindGroupEntry {
+                                binding: 0,
+                                resource: wgpu::BindingResource::TextureView(&fv),
+                            },
+                            wgpu::BindGroupEntry {
+                                binding: out,
+                                resource: wgpu::BindingResource::TextureView(&tv),
+                            },
+                        ],
+                    })
+                })?;
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("gbuffer unpack"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &group, &[]);
+                pass.dispatch_workgroups(g.width.div_ceil(8), g.height.div_ceil(8), 1);
+            }
         }
         Ok(())
     }

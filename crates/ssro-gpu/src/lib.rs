@@ -5,7 +5,10 @@
 //! name for name:
 //!
 //! - [`GBufferPass`] (`gbuffer.wgsl`): rasterizes a scene into linear depth, view-space
-//!   normal and material index at pixel centres, without back-face culling.
+//!   normal and material index at pixel centres, without back-face culling. Where the
+//!   adapter cannot render to 32-bit float targets (wgpu's GL backend), it renders their
+//!   bits and `gbuffer_unpack.wgsl` copies them into the float textures
+//!   ([`GBufferFormats::Bits`]).
 //! - [`SsroPass`] (`ssro.wgsl`): the SSRO compute pass. Made once from **your**
 //!   `wgpu::Device`, it records into **your** `CommandEncoder`, reading your depth
 //!   (linear, or a hardware `Depth32Float` buffer) and normals (view or world space) and
@@ -33,7 +36,7 @@ pub use composite::{CompositeInputs, CompositePass};
 pub use context::GpuContext;
 pub use denoise::{denoise_on_gbuffer, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
-pub use gbuffer::{GBufferPass, GBufferTargets, GpuMesh};
+pub use gbuffer::{GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
 pub use renderer::{Frame, FrameTimings, Renderer};
 pub use ssro::{
     ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroInputs, SsroPass,

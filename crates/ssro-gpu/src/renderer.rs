@@ -49,7 +49,7 @@ impl Renderer {
     pub fn new(ctx: &GpuContext, scene: &Scene, env: &EnvMap) -> Result<Self> {
         Ok(Renderer {
             mesh: GpuMesh::new(ctx, scene)?,
-            gbuffer: GBufferPass::new(&ctx.device)?,
+            gbuffer: GBufferPass::new(&ctx.device, ctx.gbuffer_formats)?,
             ssro: SsroPass::new(&ctx.device)?,
             composite: CompositePass::new(ctx, env, env.irradiance_sh9(), &scene.materials)?,
         })

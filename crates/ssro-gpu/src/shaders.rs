@@ -8,17 +8,20 @@ pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 pub const SSRO: &str = include_str!("../../../shaders/ssro.wgsl");
 /// The G-buffer raster pass.
 pub const GBUFFER: &str = include_str!("../../../shaders/gbuffer.wgsl");
+/// Copies the bits of a G-buffer rendered into integer targets into its float textures.
+pub const GBUFFER_UNPACK: &str = include_str!("../../../shaders/gbuffer_unpack.wgsl");
 /// The composite compute pass.
 pub const COMPOSITE: &str = include_str!("../../../shaders/composite.wgsl");
 /// The edge-aware denoise pass.
 pub const DENOISE: &str = include_str!("../../../shaders/denoise.wgsl");
 
 /// Every pass as `(name, full module source)`.
-pub fn modules() -> [(&'static str, String); 4] {
+pub fn modules() -> [(&'static str, String); 5] {
     [
         ("denoise", DENOISE.to_owned()),
         ("ssro", format!("{COMMON}\n{SSRO}")),
         ("gbuffer", GBUFFER.to_owned()),
+        ("gbuffer_unpack", GBUFFER_UNPACK.to_owned()),
         ("composite", format!("{COMMON}\n{COMPOSITE}")),
     ]
 }

@@ -129,10 +129,22 @@ impl UploadedGBuffer {
         height: u32,
         usage: wgpu::TextureUsages,
     ) -> Self {
-        let usage = usage
-            | wgpu::TextureUsages::TEXTURE_BINDING
+        Self::with_usages(ctx, width, height, usage, usage)
+    }
+
+    /// Textures with `float_usage` for depth and normal and `material_usage` for the
+    /// material, each also bindable and copyable both ways.
+    pub(crate) fn with_usages(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        float_usage: wgpu::TextureUsages,
+        material_usage: wgpu::TextureUsages,
+    ) -> Self {
+        let all = wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::COPY_DST;
+        let (usage, material_usage) = (float_usage | all, material_usage | all);
         UploadedGBuffer {
             width,
             height,
@@ -158,7 +170,7 @@ impl UploadedGBuffer {
                 width,
                 height,
                 wgpu::TextureFormat::R32Uint,
-                usage,
+                material_usage,
             ),
             depth2: None,
         }

@@ -261,7 +261,7 @@ fn a_real_depth32float_buffer_can_be_the_depth_input() {
     let b = builtin::scene("knot").unwrap();
     let (_, cam, c) = knot(320, 240);
     let mesh = ssro_gpu::GpuMesh::new(&ctx, &b.scene).unwrap();
-    let gp = ssro_gpu::GBufferPass::new(&ctx.device).unwrap();
+    let gp = ssro_gpu::GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
     let targets = ssro_gpu::GBufferTargets::new(&ctx, 320, 240);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets)
@@ -393,4 +393,94 @@ fn skipping_empty_space_changes_no_pixel() {
         }
     }
     assert_eq!(compared, 3 * 5);
+}
+
+/// The knot's G-buffer, both layers, as the G-buffer pass writes it with `formats`.
+fn raster(ctx: &GpuContext, formats: ssro_gpu::GBufferFormats) -> GBuffer {
+    let b = builtin::scene("knot").unwrap();
+    let (_, cam, _) = knot(320, 240);
+    let mesh = ssro_gpu::GpuMesh::new(ctx, &b.scene).unwrap();
+    let gp = ssro_gpu::GBufferPass::new(&ctx.device, formats).unwrap();
+    let targets = ssro_gpu::GBufferTargets::with_formats(ctx, 320, 240, true, formats).unwrap();
+    assert_eq!(targets.formats(), formats);
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets)
+        .unwrap();
+    ctx.queue.submit([enc.finish()]);
+    targets.gbuffer.download(ctx).unwrap()
+}
+
+#[test]
+fn the_gbuffer_rendered_as_bits_is_the_float_one_bit_for_bit() {
+    let name = "the_gbuffer_rendered_as_bits_is_the_float_one_bit_for_bit";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let bits = raster(&ctx, ssro_gpu::GBufferFormats::Bits);
+    // Something was drawn, in both layers.
+    let surfaces = bits.depth.iter().filter(|&&z| z > 0.0).count();
+    let behind = bits.depth2.as_ref().unwrap().iter().filter(|&&z| z > 0.0);
+    assert!(surfaces > 5000, "{surfaces} surface pixels");
+    assert!(behind.count() > 1000, "second layer");
+    if ctx.gbuffer_formats != ssro_gpu::GBufferFormats::Float {
+        eprintln!(
+            "NOTE {name}: {} cannot render to float targets; the bits path alone was run",
+            ctx.adapter_name()
+        );
+        return;
+    }
+    let float = raster(&ctx, ssro_gpu::GBufferFormats::Float);
+    let words = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let normals = |g: &GBuffer| {
+        g.normal
+            .iter()
+            .flat_map(|n| n.to_array())
+            .collect::<Vec<_>>()
+    };
+    assert!(words(&bits.depth) == words(&float.depth), "depth");
+    assert!(words(&normals(&bits)) == words(&normals(&float)), "normals");
+    assert!(bits.material == float.material, "material");
+    assert!(
+        words(bits.depth2.as_ref().unwrap()) == words(float.depth2.as_ref().unwrap()),
+        "second layer"
+    );
+}
+
+#[test]
+fn targets_of_other_formats_are_an_error_not_a_panic() {
+    use ssro_gpu::GBufferFormats::{Bits, Float};
+    let name = "targets_of_other_formats_are_an_error_not_a_panic";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let b = builtin::scene("knot").unwrap();
+    let (_, cam, _) = knot(64, 48);
+    let mesh = ssro_gpu::GpuMesh::new(&ctx, &b.scene).unwrap();
+    let gp = ssro_gpu::GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
+    let other = if ctx.gbuffer_formats == Float {
+        Bits
+    } else {
+        Float
+    };
+    let is_validation =
+        |e: &GpuError, s: &str| matches!(e, GpuError::Validation { stage, .. } if *stage == s);
+    match ssro_gpu::GBufferTargets::with_formats(&ctx, 64, 48, false, other) {
+        Ok(targets) => {
+            // Targets of the other formats given to this pass.
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            let e = gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets);
+            let e = e.expect_err("mismatched targets were accepted");
+            assert!(is_validation(&e, "gbuffer targets"), "{e:?}");
+        }
+        Err(e) => {
+            // Only float targets on an adapter that cannot render them are refused.
+            assert_eq!(other, Float);
+            assert!(is_validation(&e, "gbuffer targets"), "{e:?}");
+        }
+    }
+    if ctx.gbuffer_formats == Bits {
+        // Nor can a pass that renders floats be made there.
+        let e = ssro_gpu::GBufferPass::new(&ctx.device, Float).err();
+        assert!(e.is_some_and(|e| is_validation(&e, "gbuffer pipeline")));
+    }
 }
