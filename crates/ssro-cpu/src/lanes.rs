@@ -35,14 +35,15 @@
 //! Edge policies other than [`ssro_core::EdgePolicy::Visible`] read beyond the image and
 //! go to the scalar march.
 //!
-//! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's depths
-//! (`gather_texels`) are one masked `vgatherdps` with 16 lanes and 8 unchecked reads with
-//! 8 (faster on the AMD VM we measure on, whose gather is slow); each lies in the image
-//! by construction (a position inside the image has a texel inside it), and lanes that do
-//! not march or whose sample is outside the image give 0.0. The empty-space tests' tile
-//! minima are one masked gather, AVX-512 or AVX2 (indexed reads without AVX2), every
-//! index checked against the slice (`gather_masked`). The set-up's own reads (a block's depths, pixel rays and normals) are
-//! rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed
+//! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's
+//! depths (`gather_texels`) are one masked `vgatherdps` with 16 lanes, and with 8 lanes
+//! eight reads without bounds checks (faster on the AMD VM we measure on, whose gather is
+//! slow). Each lies in the image by construction (a position inside the image has a
+//! texel inside it), and lanes that do not march or whose sample is outside the image
+//! give 0.0. The empty-space tests' tile minima are one masked gather, AVX-512 or AVX2
+//! (indexed reads without AVX2), every index checked against the slice
+//! (`gather_masked`). The set-up's own reads (a block's depths, pixel rays and normals)
+//! are rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed
 //! when the crate is compiled, by `target_feature = "avx512f"`: the workspace builds for
 //! the CPU that builds it (`.cargo/config.toml`).
 //!
