@@ -95,16 +95,27 @@ struct PeelOut {
     @location(0) depth: vec4<f32>,
 }
 
-// Keeps the nearest fragment behind the first layer: linear depth into an R32Float target.
-@fragment
-fn gbuffer_peel_fs(v: VertexOut) -> PeelOut {
-    let z1 = textureLoad(first_depth, vec2<i32>(floor(v.clip.xy)), 0).r;
+// The fragment's linear depth where it lies behind the first layer's `z1`; other
+// fragments are discarded.
+fn peeled_depth(v: VertexOut, z1: f32) -> f32 {
     let z = -v.view_pos.z;
     if (!(z > z1 * (1.0 + PEEL_EPSILON))) {
         discard;
     }
+    return z;
+}
+
+// The first layer's texel under the fragment.
+fn first_layer_texel(v: VertexOut) -> vec2<i32> {
+    return vec2<i32>(floor(v.clip.xy));
+}
+
+// Keeps the nearest fragment behind the first layer: linear depth into an R32Float target.
+@fragment
+fn gbuffer_peel_fs(v: VertexOut) -> PeelOut {
+    let z1 = textureLoad(first_depth, first_layer_texel(v), 0).r;
     var out: PeelOut;
-    out.depth = vec4<f32>(z, 0.0, 0.0, 0.0);
+    out.depth = vec4<f32>(peeled_depth(v, z1), 0.0, 0.0, 0.0);
     return out;
 }
 
@@ -118,12 +129,8 @@ struct PeelBitsOut {
 // gbuffer_peel_fs on bits: the same test on the same floats, the depth written as bits.
 @fragment
 fn gbuffer_peel_fs_bits(v: VertexOut) -> PeelBitsOut {
-    let z1 = bitcast<f32>(textureLoad(first_depth_bits, vec2<i32>(floor(v.clip.xy)), 0).r);
-    let z = -v.view_pos.z;
-    if (!(z > z1 * (1.0 + PEEL_EPSILON))) {
-        discard;
-    }
+    let z1 = bitcast<f32>(textureLoad(first_depth_bits, first_layer_texel(v), 0).r);
     var out: PeelBitsOut;
-    out.depth = vec4<u32>(bitcast<u32>(z), 0u, 0u, 0u);
+    out.depth = vec4<u32>(bitcast<u32>(peeled_depth(v, z1)), 0u, 0u, 0u);
     return out;
 }

@@ -238,9 +238,8 @@ pub struct GBufferPass {
     layout: wgpu::BindGroupLayout,
     peel: wgpu::RenderPipeline,
     peel_layout: wgpu::BindGroupLayout,
-    formats: GBufferFormats,
-    /// With [`GBufferFormats::Bits`]: the unpack of one channel and of four, and their
-    /// layouts.
+    /// With [`GBufferFormats::Bits`] (and only then): the unpack of one channel and of
+    /// four, and their layouts.
     unpack: Option<[(wgpu::ComputePipeline, wgpu::BindGroupLayout); 2]>,
 }
 
@@ -385,10 +384,18 @@ impl GBufferPass {
                 layout,
                 peel,
                 peel_layout,
-                formats,
                 unpack,
             }
         })
+    }
+
+    /// The formats this pass writes.
+    pub fn formats(&self) -> GBufferFormats {
+        if self.unpack.is_some() {
+            GBufferFormats::Bits
+        } else {
+            GBufferFormats::Float
+        }
     }
 
     /// Records the raster of `mesh` seen by `camera` into `targets` (cleared first), and the
@@ -402,13 +409,13 @@ impl GBufferPass {
         targets: &GBufferTargets,
     ) -> Result<()> {
         camera.validate()?;
-        if targets.formats() != self.formats {
+        if targets.formats() != self.formats() {
             return Err(GpuError::Validation {
                 stage: "gbuffer targets",
                 message: format!(
                     "targets made for {:?} given to a G-buffer pass made for {:?}",
                     targets.formats(),
-                    self.formats
+                    self.formats()
                 ),
             });
         }

@@ -403,6 +403,7 @@ fn raster(ctx: &GpuContext, formats: ssro_gpu::GBufferFormats) -> GBuffer {
     let gp = ssro_gpu::GBufferPass::new(&ctx.device, formats).unwrap();
     let targets = ssro_gpu::GBufferTargets::with_formats(ctx, 320, 240, true, formats).unwrap();
     assert_eq!(targets.formats(), formats);
+    assert_eq!(gp.formats(), formats);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets)
         .unwrap();
