@@ -509,50 +509,78 @@ fn march_read_rate(rows: usize, runs: usize) -> f64 {
 }
 
 /// The core clock in GHz as a chain of dependent 64-bit multiplies runs it (3 cycles
-/// each on current Intel and AMD cores): under turbo it is above the nominal
-/// "cpu MHz" that a virtual machine reports. The best of a few short runs.
+/// each on current Intel and AMD cores), on every thread of the pool at once: the clock
+/// that all cores hold together, as they do in the CPU pass, which under turbo is above
+/// the nominal "cpu MHz" that a virtual machine reports (2.86 against 2.00 GHz on this
+/// project's EPYC VM). The mean over the threads, the best of a few short runs.
+///
+/// The chain squares its value (odd, so never 0): no compiler can merge two steps, and
+/// the value stays in a register. An earlier chain multiplied by a `black_box`ed
+/// constant, which kept the value on the stack: a store and a load joined every
+/// multiply, it measured 0.74 GHz on a core at about 2.5, and the bound fell back to the
+/// VM's nominal 2.00 GHz without saying so.
 fn measured_ghz() -> f64 {
     const N: u64 = 200_000_000;
-    let mut best = 0.0f64;
-    for _ in 0..5 {
+    let chain = || {
         let t = Instant::now();
         let mut x = std::hint::black_box(0x9e37_79b9_7f4a_7c15u64);
-        let k = 0xd6e8_feb8_6659_fd93u64;
         for _ in 0..N {
-            // `k` unknown at every step, so that no two multiplies can be merged.
-            x = x.wrapping_mul(std::hint::black_box(k));
+            x = x.wrapping_mul(x);
         }
         std::hint::black_box(x);
-        best = best.max(3.0 * N as f64 / t.elapsed().as_secs_f64() / 1e9);
+        3.0 * N as f64 / t.elapsed().as_secs_f64() / 1e9
+    };
+    let mut best = 0.0f64;
+    for _ in 0..5 {
+        let each = rayon::broadcast(|_| chain());
+        best = best.max(each.iter().sum::<f64>() / each.len() as f64);
     }
     best
 }
 
-fn cpu_info() -> (String, f64, u32, usize) {
-    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let field = |k: &str| {
-        info.lines()
-            .find(|l| l.starts_with(k))
-            .and_then(|l| l.split(':').nth(1))
-            .map(|s| s.trim().to_owned())
-            .unwrap_or_default()
-    };
-    // The faster of the nominal and the measured clock: a bound must not be slow.
-    let ghz = (field("cpu MHz").parse::<f64>().unwrap_or(0.0) / 1000.0).max(measured_ghz());
-    let flags = field("flags");
-    let lanes = if flags.contains("avx512f") {
-        16
-    } else if flags.contains("avx2") {
-        8
-    } else {
-        4
-    };
-    (
-        field("model name"),
-        ghz,
-        lanes,
-        rayon::current_num_threads(),
-    )
+/// The CPU as the bound sees it.
+struct CpuInfo {
+    model: String,
+    /// The "cpu MHz" of `/proc/cpuinfo`, in GHz (0 where it says none).
+    nominal_ghz: f64,
+    /// [`measured_ghz`].
+    measured_ghz: f64,
+    /// `f32` lanes of the widest SIMD the CPU has.
+    lanes: u32,
+    threads: usize,
+}
+
+impl CpuInfo {
+    fn read() -> Self {
+        let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        let field = |k: &str| {
+            info.lines()
+                .find(|l| l.starts_with(k))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_owned())
+                .unwrap_or_default()
+        };
+        let flags = field("flags");
+        let lanes = if flags.contains("avx512f") {
+            16
+        } else if flags.contains("avx2") {
+            8
+        } else {
+            4
+        };
+        CpuInfo {
+            model: field("model name"),
+            nominal_ghz: field("cpu MHz").parse::<f64>().unwrap_or(0.0) / 1000.0,
+            measured_ghz: measured_ghz(),
+            lanes,
+            threads: rayon::current_num_threads(),
+        }
+    }
+
+    /// The faster of the nominal and the measured clock: a bound must not be slow.
+    fn ghz(&self) -> f64 {
+        self.nominal_ghz.max(self.measured_ghz)
+    }
 }
 
 pub fn run(args: &BenchArgs) -> Result<()> {
@@ -652,7 +680,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // The rate of scattered reads (an image of this size) is shown beside it: a march
     // that shared no cache line with its neighbours would pay that.
     const OPS: f64 = 35.0;
-    let (model, ghz, lanes, cores) = cpu_info();
+    let cpu = CpuInfo::read();
+    if cpu.measured_ghz < 0.8 * cpu.nominal_ghz {
+        // A core slower than its nominal clock, or a chain that no longer measures it.
+        eprintln!(
+            "warning: the clock chain ran at {:.2} GHz, below the nominal {:.2}; the bound uses the nominal clock",
+            cpu.measured_ghz, cpu.nominal_ghz
+        );
+    }
+    let (model, ghz, lanes, cores) = (cpu.model.clone(), cpu.ghz(), cpu.lanes, cpu.threads);
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
@@ -677,7 +713,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     };
     let mut table = String::new();
     table += &format!(
-        "Machine: {model}, {cores} threads, {ghz:.2} GHz, {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
+        cpu.nominal_ghz,
+        cpu.measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method())
     );
@@ -861,7 +899,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "reps": reps,
         "build_target": build_target(),
         "cpu_lanes": ssro_cpu::lanes::LANES,
-        "machine": { "cpu": model, "threads": cores, "ghz": ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
+        "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": cpu.measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
         "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "scattered_reads_per_s": scattered_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
