@@ -291,20 +291,33 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, Ssr
     Ok((p, bvh, g, k))
 }
 
-/// The best rate of cached reads (`march_read_rate(16, ..)`) seen so far in the run.
-/// Each timed round of the CPU pass measures it again beside the pass, so that the bound
-/// rests on the fastest the machine was seen to read, not on one moment of a shared
-/// machine: a slow moment would raise the bound and flatter the pass.
+/// The best rate of cached reads (`march_read_rate(16, ..)`) and the best all-core
+/// clock ([`measured_ghz`]) seen so far in the run. Each timed round of the CPU pass
+/// measures both again beside the pass, so that the bound rests on the fastest the
+/// machine was seen to read and to run, not on one moment of a shared machine: a slow
+/// moment would raise the bound and flatter the pass. (On the EPYC VM the clock seen at
+/// the end of one run was 2.45 GHz, and 2.86 in another a few minutes before.)
 #[derive(Default)]
-struct BestReadRate(std::cell::Cell<f64>);
+struct BestRates {
+    reads: std::cell::Cell<f64>,
+    ghz: std::cell::Cell<f64>,
+}
 
-impl BestReadRate {
+impl BestRates {
     fn measure(&self, runs: usize) {
-        self.0.set(self.0.get().max(march_read_rate(16, runs)));
+        self.reads
+            .set(self.reads.get().max(march_read_rate(16, runs)));
+        self.ghz.set(self.ghz.get().max(measured_ghz(runs)));
     }
 
-    fn best(&self) -> f64 {
-        self.0.get()
+    /// Cached reads per second.
+    fn reads(&self) -> f64 {
+        self.reads.get()
+    }
+
+    /// GHz.
+    fn ghz(&self) -> f64 {
+        self.ghz.get()
     }
 }
 
@@ -316,7 +329,7 @@ fn row(
     reps: usize,
     gpu: Option<&Gpu>,
     frames: bool,
-    reads: &BestReadRate,
+    rates: &BestRates,
 ) -> Result<Row> {
     let (p, bvh, g, k) = prepare(c, w, h)?;
     let t = Instant::now();
@@ -339,9 +352,10 @@ fn row(
                 ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
                 Ok(())
             },
-            // The bound's read rate, in the same rounds (its own time is not used).
+            // The bound's read rate and clock, in the same rounds (their own time is not
+            // used).
             &mut || {
-                reads.measure(2);
+                rates.measure(2);
                 Ok(())
             },
         ],
@@ -512,15 +526,16 @@ fn march_read_rate(rows: usize, runs: usize) -> f64 {
 /// each on current Intel and AMD cores), on every thread of the pool at once: the clock
 /// that all cores hold together, as they do in the CPU pass, which under turbo is above
 /// the nominal "cpu MHz" that a virtual machine reports (2.86 against 2.00 GHz on this
-/// project's EPYC VM). The mean over the threads, the best of a few short runs.
+/// project's EPYC VM). The mean over the threads, the best of `runs` short runs (50 ms
+/// each at 3 GHz).
 ///
 /// The chain squares its value (odd, so never 0): no compiler can merge two steps, and
 /// the value stays in a register. An earlier chain multiplied by a `black_box`ed
 /// constant, which kept the value on the stack: a store and a load joined every
 /// multiply, it measured 0.74 GHz on a core at about 2.5, and the bound fell back to the
 /// VM's nominal 2.00 GHz without saying so.
-fn measured_ghz() -> f64 {
-    const N: u64 = 200_000_000;
+fn measured_ghz(runs: usize) -> f64 {
+    const N: u64 = 50_000_000;
     let chain = || {
         let t = Instant::now();
         let mut x = std::hint::black_box(0x9e37_79b9_7f4a_7c15u64);
@@ -531,7 +546,7 @@ fn measured_ghz() -> f64 {
         3.0 * N as f64 / t.elapsed().as_secs_f64() / 1e9
     };
     let mut best = 0.0f64;
-    for _ in 0..5 {
+    for _ in 0..runs {
         let each = rayon::broadcast(|_| chain());
         best = best.max(each.iter().sum::<f64>() / each.len() as f64);
     }
@@ -543,8 +558,6 @@ struct CpuInfo {
     model: String,
     /// The "cpu MHz" of `/proc/cpuinfo`, in GHz (0 where it says none).
     nominal_ghz: f64,
-    /// [`measured_ghz`].
-    measured_ghz: f64,
     /// `f32` lanes of the widest SIMD the CPU has.
     lanes: u32,
     threads: usize,
@@ -571,15 +584,9 @@ impl CpuInfo {
         CpuInfo {
             model: field("model name"),
             nominal_ghz: field("cpu MHz").parse::<f64>().unwrap_or(0.0) / 1000.0,
-            measured_ghz: measured_ghz(),
             lanes,
             threads: rayon::current_num_threads(),
         }
-    }
-
-    /// The faster of the nominal and the measured clock: a bound must not be slow.
-    fn ghz(&self) -> f64 {
-        self.nominal_ghz.max(self.measured_ghz)
     }
 }
 
@@ -590,7 +597,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let gpu = Gpu::new()?;
     let adapter = gpu.as_ref().map(|g| g.ctx.adapter_name());
     let out = OutDir::create(&args.out)?;
-    let reads = BestReadRate::default();
+    let rates = BestRates::default();
     let mut cases = vec![case("nave").expect("built in")];
     if ssro_core::shared_testdata_dir().is_some() {
         cases.push(case("dragon").expect("known"));
@@ -601,7 +608,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut rows = vec![];
     for c in &cases {
         eprintln!("bench {} at {w}x{h} ...", c.name);
-        rows.push(row(c, w, h, reps, gpu.as_ref(), true, &reads)?);
+        rows.push(row(c, w, h, reps, gpu.as_ref(), true, &rates)?);
     }
 
     // Scaling on the built-in nave: pixels, then step, then triangles.
@@ -624,7 +631,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             reps.min(5),
             gpu.as_ref(),
             false,
-            &reads,
+            &rates,
         )?);
     }
     let steps: Vec<f32> = if !sweeps {
@@ -641,7 +648,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             step,
             ..nave.clone()
         };
-        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false, &reads)?);
+        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false, &rates)?);
     }
     let levels = if quick { 1 } else { 4 };
     let mut by_tris = vec![];
@@ -681,19 +688,22 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // that shared no cache line with its neighbours would pay that.
     const OPS: f64 = 35.0;
     let cpu = CpuInfo::read();
-    if cpu.measured_ghz < 0.8 * cpu.nominal_ghz {
+    rates.measure(15);
+    let measured_ghz = rates.ghz();
+    if measured_ghz < 0.8 * cpu.nominal_ghz {
         // A core slower than its nominal clock, or a chain that no longer measures it.
         eprintln!(
-            "warning: the clock chain ran at {:.2} GHz, below the nominal {:.2}; the bound uses the nominal clock",
-            cpu.measured_ghz, cpu.nominal_ghz
+            "warning: the clock chain ran at {measured_ghz:.2} GHz at best, below the nominal {:.2}; the bound uses the nominal clock",
+            cpu.nominal_ghz
         );
     }
-    let (model, ghz, lanes, cores) = (cpu.model.clone(), cpu.ghz(), cpu.lanes, cpu.threads);
+    // The faster of the nominal and the measured clock: a bound must not be slow.
+    let ghz = cpu.nominal_ghz.max(measured_ghz);
+    let (model, lanes, cores) = (cpu.model.clone(), cpu.lanes, cpu.threads);
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
     let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
-    reads.measure(15);
-    let read_rate = reads.best();
+    let read_rate = rates.reads();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`
@@ -715,7 +725,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     table += &format!(
         "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
         cpu.nominal_ghz,
-        cpu.measured_ghz,
+        measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method())
     );
@@ -743,7 +753,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal and the measured clock) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,
@@ -899,7 +909,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "reps": reps,
         "build_target": build_target(),
         "cpu_lanes": ssro_cpu::lanes::LANES,
-        "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": cpu.measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
+        "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
         "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "scattered_reads_per_s": scattered_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
