@@ -82,7 +82,11 @@ use crate::hiz::{MinDepthTiles, SPAN};
 /// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2 (before the long windows).
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8.
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
+/// the AMD EPYC VM (AVX2, where 256-bit FMAs issue at half the 128-bit rate: one per
+/// cycle against two, in a probe) a 4-lane SSE build (blocks of 2 x 2) was still slower
+/// than this one: dragon 44.2-45.1 against 37.4-37.8 ms, nave 129-132 against 116-128,
+/// cathedral 149-152 against 131-135 (medians of 9, three alternated runs).
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
@@ -141,7 +145,10 @@ fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants
 
 /// Lanes whose texel `(floor(tx), floor(ty))` lies in the image. The same lanes whether
 /// or not `tx` and `ty` are floored first: the image's bounds are whole numbers, and a
-/// NaN is outside either way.
+/// NaN is outside either way. Cutting each lane's count at its first sample outside the
+/// image instead (positions are monotone along a march, so the rest lie outside too),
+/// found before the march and the reads' indices clamped, saved this test at every
+/// step but was mixed on the EPYC VM: dragon 1.03, nave 0.985, cathedral 0.97.
 #[inline(always)]
 fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
     gather::in_bounds(tx, ty, c.width, c.height)
@@ -452,7 +459,10 @@ impl Starts {
 /// near each other in the image, and no lane waits for another pixel's set-up. The reads
 /// of step `i + 1` are made before the arithmetic of step `i`, so that the gather's
 /// latency overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
-/// of 25 alternated runs: a small gain on this noisy machine).
+/// of 25 alternated runs: a small gain on this noisy machine). With 8 lanes on the EPYC
+/// VM, as median per-rep ratios of const-generic instances: reading at the step itself
+/// was 5-8% slower, two steps ahead 9-14% slower, and prefetching the texels of 2 to 5
+/// steps ahead 17-19% slower on the dragon.
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
@@ -762,6 +772,9 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// `|w| <= radius + e` and `n . w > cos_t |w| - 2 e` (and `z > 0`). Those two comparisons
 /// let a NaN through. Above [`SCREEN_LIMIT`] (where `|w|^2` could overflow in one computation
 /// and not in the other) every sample is let through.
+///
+/// The same two comparisons squared, without the square root, were no faster on the EPYC
+/// VM (dragon 1.02, nave 1.01, cathedral 1.00, median per-rep ratios).
 struct Screen {
     /// `u = x a + b` for texel column `x` (`2 tx / W`, `tx / W - tx`); `v` likewise.
     au: F32s,
