@@ -101,6 +101,41 @@ impl GBufferFormats {
             GBufferFormats::Bits
         }
     }
+
+    /// The peel pass's binding of the first layer's depth: the floats at 2, their bits
+    /// at 3 (`first_depth` and `first_depth_bits` in `gbuffer.wgsl`).
+    fn first_layer_binding(self) -> u32 {
+        match self {
+            GBufferFormats::Float => 2,
+            GBufferFormats::Bits => 3,
+        }
+    }
+}
+
+/// A bind group of `layout` with the two entries `(binding, resource)`, its validation
+/// scoped as `stage`.
+fn two_entry_group(
+    device: &wgpu::Device,
+    stage: &'static str,
+    layout: &wgpu::BindGroupLayout,
+    [(b0, r0), (b1, r1)]: [(u32, wgpu::BindingResource); 2],
+) -> Result<wgpu::BindGroup> {
+    scoped(device, stage, || {
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(stage),
+            layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: b0,
+                    resource: r0,
+                },
+                wgpu::BindGroupEntry {
+                    binding: b1,
+                    resource: r1,
+                },
+            ],
+        })
+    })
 }
 
 /// The integer targets of [`GBufferFormats::Bits`]: the bits of depth, normal and the
@@ -362,17 +397,16 @@ impl GBufferPass {
                     target(wgpu::TextureFormat::R32Uint),
                 ],
             );
-            // The first layer's depth: floats at binding 2, or their bits at binding 3.
-            let first = if bits {
-                texture(
-                    3,
-                    wgpu::ShaderStages::FRAGMENT,
-                    wgpu::TextureSampleType::Uint,
-                )
-            } else {
-                let float = wgpu::TextureSampleType::Float { filterable: false };
-                texture(2, wgpu::ShaderStages::FRAGMENT, float)
-            };
+            // The first layer's depth: floats, or their bits.
+            let first = texture(
+                formats.first_layer_binding(),
+                wgpu::ShaderStages::FRAGMENT,
+                if bits {
+                    wgpu::TextureSampleType::Uint
+                } else {
+                    wgpu::TextureSampleType::Float { filterable: false }
+                },
+            );
             let (peel_layout, peel_pl) = layouts(
                 device,
                 "gbuffer peel",
@@ -510,22 +544,18 @@ impl GBufferPass {
                 d2.create_view(&Default::default()),
                 z2.create_view(&Default::default()),
             );
-            let peel_group = scoped(device, "gbuffer peel bind group", || {
-                device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("gbuffer peel"),
-                    layout: &self.peel_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: buf.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: if targets.bits.is_some() { 3 } else { 2 },
-                            resource: wgpu::BindingResource::TextureView(&first),
-                        },
-                    ],
-                })
-            })?;
+            let peel_group = two_entry_group(
+                device,
+                "gbuffer peel bind group",
+                &self.peel_layout,
+                [
+                    (0, buf.as_entire_binding()),
+                    (
+                        self.formats().first_layer_binding(),
+                        wgpu::BindingResource::TextureView(&first),
+                    ),
+                ],
+            )?;
             draw(
                 "gbuffer peel",
                 &self.peel,
@@ -545,22 +575,15 @@ impl GBufferPass {
                     from.create_view(&Default::default()),
                     to.create_view(&Default::default()),
                 );
-                let group = scoped(device, "gbuffer unpack bind group", || {
-                    device.create_bind_group(&wgpu::BindGroupDescriptor {
-                        label: Some("gbuffer unpack"),
-                        layout,
-                        entries: &[
-                            wgpu::BindGroupEntry {
-                                binding: 0,
-                                resource: wgpu::BindingResource::TextureView(&fv),
-                            },
-                            wgpu::BindGroupEntry {
-                                binding: out,
-                                resource: wgpu::BindingResource::TextureView(&tv),
-                            },
-                        ],
-                    })
-                })?;
+                let group = two_entry_group(
+                    device,
+                    "gbuffer unpack bind group",
+                    layout,
+                    [
+                        (0, wgpu::BindingResource::TextureView(&fv)),
+                        (out, wgpu::BindingResource::TextureView(&tv)),
+                    ],
+                )?;
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("gbuffer unpack"),
                     timestamp_writes: None,
