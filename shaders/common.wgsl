@@ -3,7 +3,7 @@
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
 // (linear depth, NO_SURFACE where empty), `fn load_depth2(x: u32, y: u32) -> f32` (the
 // second depth layer, read only when c.layer2 is set), `fn skip_tiles() -> bool` (whether
-// the pass has min-depth tiles) and `fn skip_window(s, d, j, i, count, sp, c) -> u32`
+// the pass has min-depth tiles) and `fn skip_window(s, d, j, i, count, sp, sb, lines, c) -> u32`
 // (called only where it has), which `visibility` calls.
 
 // Same fields, order and layout as ssro_core::params::SsroConstants (96 bytes).
@@ -210,8 +210,11 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     // ssro_cpu::lanes: every SKIP_WINDOW-th sample a pass with min-depth tiles may skip
     // the next SKIP_WINDOW, which cannot block (the same results).
     var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
+    var sb = SkipBall(0.0, 0.0, 0.0, 0.0);
+    let lines = ray_lines(c);
     if (c.edge == EDGE_VISIBLE && skip_tiles()) {
         sp = cone_half_space(p, n, cos_t, c.radius);
+        sb = skip_ball(p, c.radius, lines);
     }
     var i = 0u;
     loop {
@@ -219,7 +222,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             break;
         }
         if (sp.valid && i >= SKIP_WINDOW && i % SKIP_WINDOW == 0u) {
-            let k = skip_window(s, d, j, i, count, sp, c);
+            let k = skip_window(s, d, j, i, count, sp, sb, lines, c);
             if (k == SKIP_LEAVES) {
                 break;
             }
@@ -344,6 +347,70 @@ fn region_cannot_block(sp: SkipPlane, zmin: f32, ux: vec2<f32>, vy: vec2<f32>) -
     }
     let mq = m.x * qx + m.y * qy - m.z;
     return mq <= 0.0 && zmin * mq < sp.limit;
+}
+
+// ssro_core::ssro::SKIP_BALL_SLACK
+const SKIP_BALL_SLACK: f32 = 0.00006103515625;
+
+// ssro_core::ssro::RayLines: u = x au + bu and v = y av + bv for texel column x, row y.
+struct RayLines {
+    au: f32,
+    bu: f32,
+    av: f32,
+    bv: f32,
+    x0: f32,
+    y0: f32,
+    shrink: f32,
+    slack: f32,
+}
+
+// ssro_core::ssro::ray_lines
+fn ray_lines(c: SsroConstants) -> RayLines {
+    let w = f32(c.width);
+    let h = f32(c.height);
+    let k = 1.0 + abs(c.tx) + abs(c.ty);
+    return RayLines(
+        2.0 * c.tx / w,
+        c.tx / w - c.tx,
+        -2.0 * c.ty / h,
+        c.ty - c.ty / h,
+        0.5 * w - 0.5,
+        0.5 * h - 0.5,
+        (1.0 - SKIP_BALL_SLACK) * (1.0 - k * k * (1.0 / 8192.0)),
+        k * (1.0 / 65536.0),
+    );
+}
+
+// ssro_core::ssro::SkipBall
+struct SkipBall {
+    kx: f32,
+    ky: f32,
+    k0: f32,
+    cc: f32,
+}
+
+// ssro_core::ssro::skip_ball
+fn skip_ball(p: vec3<f32>, radius: f32, lines: RayLines) -> SkipBall {
+    let slack = lines.slack * (abs(p.x) + abs(p.y) + abs(p.z));
+    return SkipBall(
+        lines.au * p.x,
+        lines.av * p.y,
+        (lines.bu * p.x + lines.bv * p.y - p.z) + slack,
+        (1.0 - SKIP_BALL_SLACK) * dot(p, p) - (1.0 + SKIP_BALL_SLACK) * (radius * radius),
+    );
+}
+
+// ssro_core::ssro::SkipBall::region_outside: columns x.x..=x.y, rows y.x..=y.y. The
+// margins hold whether or not the compiler fuses these multiply-adds.
+fn region_outside(sb: SkipBall, zmin: f32, x: vec2<f32>, y: vec2<f32>, lines: RayLines) -> bool {
+    let cu = fma(min(max(lines.x0, x.x), x.y), lines.au, lines.bu);
+    let cv = fma(min(max(lines.y0, y.x), y.y), lines.av, lines.bv);
+    let a = fma(cv, cv, fma(cu, cu, 1.0)) * lines.shrink;
+    let bx = select(x.x, x.y, sb.kx > 0.0);
+    let by = select(y.x, y.y, sb.ky > 0.0);
+    let b = fma(bx, sb.kx, fma(by, sb.ky, sb.k0));
+    let t = zmin * a;
+    return t > b && fma(t - (b + b), zmin, sb.cc) > 0.0;
 }
 
 fn reconstruct_virtual(t: vec2<f32>, z: f32, proj: Projection) -> vec3<f32> {

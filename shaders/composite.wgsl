@@ -44,7 +44,7 @@ fn skip_tiles() -> bool {
     return false;
 }
 
-fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
     return SKIP_NONE;
 }
 

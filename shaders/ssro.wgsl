@@ -160,7 +160,7 @@ fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
 // box, widened by a texel on every side (a compiler may fuse the march's and this
 // position's multiply-adds differently), and whether the last of them is outside the
 // image. Called only where skip_tiles() holds.
-fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, c: SsroConstants) -> u32 {
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
     let first = f32(i);
     let last = min(first + f32(SKIP_WINDOW - 1u), f32(count) - 1.0);
     let a = floor(s + (first + j) * c.step_px * d);
@@ -184,7 +184,8 @@ fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipP
     let high = pixel_center_ndc(u32(hi.x), u32(lo.y), proj);
     let ux = vec2<f32>(low.x * proj.tx, high.x * proj.tx);
     let vy = vec2<f32>(low.y * proj.ty, high.y * proj.ty);
-    if (!region_cannot_block(sp, zmin, ux, vy)) {
+    if (!region_cannot_block(sp, zmin, ux, vy)
+        && !region_outside(sb, zmin, vec2<f32>(lo.x, hi.x), vec2<f32>(lo.y, hi.y), lines)) {
         return SKIP_NONE;
     }
     let inside = b.x >= 0.0 && b.y >= 0.0 && b.x < size.x && b.y < size.y;

@@ -526,7 +526,8 @@ pub const SKIP_FAR_MARGIN: f32 = 1e-5;
 
 /// Consecutive samples of a march that one empty-space test covers, in the CPU's lanes
 /// and in the GPU pass: every `SKIP_WINDOW`th sample from the `SKIP_WINDOW`th on, the
-/// next `SKIP_WINDOW` are skipped when [`SkipPlane::region_cannot_block`] holds over the
+/// next `SKIP_WINDOW` are skipped when [`SkipPlane::region_cannot_block`] (or else
+/// [`SkipBall::region_outside`]) holds over the
 /// min-depth tiles that hold their texels. On the CPU, windows of 4 were slower and
 /// windows of 16 no faster (nave and cathedral).
 pub const SKIP_WINDOW: u32 = 8;
@@ -649,6 +650,135 @@ impl SkipPlane {
             + m.y * if m.y > 0.0 { vy.1 } else { vy.0 }
             - m.z;
         mq <= 0.0 && zmin * mq < self.limit
+    }
+}
+
+/// [`SkipBall`]'s relative slack `sigma` (`2^-14`): the ball test asks of every texel
+/// it lets a window skip that `|w|^2 - R^2 > sigma S`, with `S = z^2 |q|^2 + |P|^2 + R^2`.
+/// That is far more than the float blocked test's `|w|` can err by (about `9 u (|z q| +
+/// |P|)`, `u = 2^-24`, which asks for `27 u S`, below `2^-19 S`) plus the rounding of
+/// the test's own few operations (about `12 u S`).
+pub const SKIP_BALL_SLACK: f32 = 1.0 / 16384.0;
+
+/// The pixel rays of texel columns and rows as straight lines, for [`SkipBall`] and the
+/// CPU's screen test: the texel at column `x` and row `y` has the ray `(u, v, -1)` with
+/// `u = x au + bu` and `v = y av + bv`, which are the [`RayTable`]'s values up to
+/// rounding (`2(x + 0.5)/W - 1` times `tx`, and likewise `v`): `au = 2 tx / W`,
+/// `bu = tx / W - tx`, `av = -2 ty / H`, `bv = ty - ty / H`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayLines {
+    /// Slope and offset of `u` in the column.
+    pub au: f32,
+    /// See [`RayLines::au`].
+    pub bu: f32,
+    /// Slope and offset of `v` in the row.
+    pub av: f32,
+    /// See [`RayLines::av`].
+    pub bv: f32,
+    /// The column and row where `u` and `v` are zero, `W/2 - 0.5` and `H/2 - 0.5`.
+    pub x0: f32,
+    /// See [`RayLines::x0`].
+    pub y0: f32,
+    /// `(1 - sigma)(1 - (1 + |tx| + |ty|)^2 2^-13)`, `sigma` being [`SKIP_BALL_SLACK`]:
+    /// the factor by which [`SkipBall::region_outside`] lowers its bound of `|q|^2`, so
+    /// that the lines' rounding (a few units of `2^-24 (1 + |tx|)` in `u`, relative to
+    /// `|q|^2 >= 1` far less than the `2^-13` this allows) keeps it a bound of the
+    /// table's rays. At or below zero for very wide fields of view, where the test then
+    /// never passes.
+    pub shrink: f32,
+    /// `(1 + |tx| + |ty|) 2^-16`: [`skip_ball`]'s slack on [`SkipBall::k0`] per unit of
+    /// `|P.x| + |P.y| + |P.z|`, for the lines' rounding and that of its sum.
+    pub slack: f32,
+}
+
+/// The [`RayLines`] of a frame.
+#[inline]
+pub fn ray_lines(c: &SsroConstants) -> RayLines {
+    let (w, h) = (c.width as f32, c.height as f32);
+    let k = 1.0 + c.tx.abs() + c.ty.abs();
+    RayLines {
+        au: 2.0 * c.tx / w,
+        bu: c.tx / w - c.tx,
+        av: -2.0 * c.ty / h,
+        bv: c.ty - c.ty / h,
+        x0: 0.5 * w - 0.5,
+        y0: 0.5 * h - 0.5,
+        shrink: (1.0 - SKIP_BALL_SLACK) * (1.0 - k * k * (1.0 / 8192.0)),
+        slack: k * (1.0 / 65536.0),
+    }
+}
+
+/// The blocking radius around a pixel's point `P` as an empty-space test: a region of
+/// texels whose depths are all at least `zmin` cannot block when every one of them lies
+/// outside the ball of radius `R` around `P`, beyond it as seen along its ray. See
+/// [`skip_ball`] and [`SkipBall::region_outside`].
+///
+/// It finds what [`SkipPlane`] misses: samples in front of the plane and within the
+/// depths `z_P +- R`, but too far to the side. With it the CPU pass took 26% fewer
+/// group steps on the nave, 17% on the cathedral and 0.5% on the dragon, and on the
+/// EPYC VM it was 12-13% faster on the nave, 9-11% on the cathedral and 2-4% on the
+/// dragon (median per-rep ratios, the two as instances in one process, both orders;
+/// the dragon's within the noise of two identical instances). The same bound on the
+/// near side of the ball, from tiles that also hold the farthest depth, gave about 2-4%
+/// fewer steps (nave, cathedral) in a cruder scratch form of this test, for a second
+/// read per test; with the exact depth range of each window's own samples instead of
+/// the tiles', 22% (nave), 16% and 7.5% fewer again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SkipBall {
+    /// `q.P <= x kx + y ky + k0` for the ray `q` of every texel `(x, y)`: the [`RayLines`]
+    /// in `q.P = u P.x + v P.y - P.z`, `k0` raised by [`RayLines::slack`] times
+    /// `|P.x| + |P.y| + |P.z|`.
+    pub kx: f32,
+    /// See [`SkipBall::kx`].
+    pub ky: f32,
+    /// See [`SkipBall::kx`].
+    pub k0: f32,
+    /// `(1 - sigma) |P|^2 - (1 + sigma) R^2`, `sigma` being [`SKIP_BALL_SLACK`].
+    pub cc: f32,
+}
+
+/// The [`SkipBall`] of a pixel at `p`, for blocking radius `radius`, with the frame's
+/// [`RayLines`].
+#[inline]
+pub fn skip_ball(p: Vec3, radius: f32, lines: &RayLines) -> SkipBall {
+    let slack = lines.slack * (p.x.abs() + p.y.abs() + p.z.abs());
+    SkipBall {
+        kx: lines.au * p.x,
+        ky: lines.av * p.y,
+        k0: (lines.bu * p.x + lines.bv * p.y - p.z) + slack,
+        cc: (1.0 - SKIP_BALL_SLACK) * p.dot(p) - (1.0 + SKIP_BALL_SLACK) * (radius * radius),
+    }
+}
+
+impl SkipBall {
+    /// Whether no texel of the box of columns `x.0..=x.1` and rows `y.0..=y.1` can
+    /// block, from the smallest depth `zmin` over it: each lies outside the ball, beyond
+    /// it along its ray.
+    ///
+    /// A texel with ray `q` at depth `z` is at `|z q - P|^2 - R^2 = A z^2 - 2 B z + C`
+    /// from the ball (`A = |q|^2`, `B = q.P`, `C = |P|^2 - R^2`). Over the box,
+    /// `A >= a` (the texel nearest the image centre, times [`RayLines::shrink`]) and
+    /// `B <= b` (the corner that [`SkipBall::kx`] and [`SkipBall::ky`] point to), so for
+    /// `z > 0` it is at least `a z^2 - 2 b z + cc` less the slack, a parabola that
+    /// rises beyond its vertex `b / a`. So if `zmin a > b` and the parabola is positive
+    /// at `zmin`, every texel of the box, at whatever depth from `zmin` on, lies outside
+    /// the ball.
+    #[inline]
+    pub fn region_outside(
+        &self,
+        zmin: f32,
+        x: (f32, f32),
+        y: (f32, f32),
+        lines: &RayLines,
+    ) -> bool {
+        let cu = lines.x0.max(x.0).min(x.1).mul_add(lines.au, lines.bu);
+        let cv = lines.y0.max(y.0).min(y.1).mul_add(lines.av, lines.bv);
+        let a = cv.mul_add(cv, cu.mul_add(cu, 1.0)) * lines.shrink;
+        let bx = if self.kx > 0.0 { x.1 } else { x.0 };
+        let by = if self.ky > 0.0 { y.1 } else { y.0 };
+        let b = bx.mul_add(self.kx, by.mul_add(self.ky, self.k0));
+        let t = zmin * a;
+        t > b && (t - (b + b)).mul_add(zmin, self.cc) > 0.0
     }
 }
 

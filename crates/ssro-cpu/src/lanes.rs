@@ -25,8 +25,9 @@
 //!   the scalar march calls;
 //! - runs of steps in which no lane's sample can block are not taken: for every lane, the
 //!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthTiles`])
-//!   lies behind its pixel's [`ssro::SkipPlane`] or deeper than its radius reaches; after
-//!   such a run, the next test covers [`LONG_WINDOW`] samples first.
+//!   lies behind its pixel's [`ssro::SkipPlane`], deeper than its radius reaches, or,
+//!   along every ray of their box, beyond the ball of that radius ([`ssro::SkipBall`]);
+//!   after such a run, the next test covers [`LONG_WINDOW`] samples first.
 //!
 //! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
 //! set-up reads, not in a pass of its own; a band that fails it is handed back for
@@ -172,7 +173,17 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 /// 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (median per-rep ratios to 16 x 1 of
 /// 0.80-0.83 on the nave and 0.79-0.82 on the cathedral for 4 x 4, 0.85-0.89 for the
 /// others; the dragon's about 1.0 for all).
+#[cfg(target_feature = "avx512f")]
 pub const BLOCK_W: usize = 4;
+/// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
+/// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 8 lanes,
+/// 2 x 4 took fewer group steps than 4 x 2 (nave 2.29M against 2.36M, cathedral 3.05M
+/// against 3.19M, dragon 1.097M against 1.091M; 8 x 1 took 2.77M, 3.61M, 1.13M) and was
+/// faster on the EPYC VM: medians of 9 in three alternated runs of separate builds, nave
+/// 101-107 against 104-114 ms, cathedral 127-133 against 134-146, dragon 39-41 against
+/// 38-42 (the same).
+#[cfg(not(target_feature = "avx512f"))]
+pub const BLOCK_W: usize = 2;
 /// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
 pub const BAND: usize = LANES / BLOCK_W;
 
@@ -227,6 +238,8 @@ pub fn visibility_band<T: Tally>(
         return valid;
     }
     let hiz = hiz.filter(|h| !h.window.is_empty());
+    // The frame's straight-line pixel rays, for every group's screen and ball.
+    let lines = ssro::ray_lines(c);
     let planes = hiz.is_some();
     let whole = rows == BAND;
     // Lane `l`'s pixel in the block from column `x0`, as an index into `out`.
@@ -289,7 +302,7 @@ pub fn visibility_band<T: Tally>(
                 }
                 Block::March => {
                     valid &= starts.valid;
-                    march_group(starts, hiz, layers, c, rays, tally)
+                    march_group(starts, hiz, layers, c, &lines, rays, tally)
                 }
             };
             if bw == BLOCK_W && whole {
@@ -476,6 +489,7 @@ fn march_group<T: Tally>(
     hiz: Option<SkipTiles>,
     layers: DepthLayers,
     c: &SsroConstants,
+    lines: &ssro::RayLines,
     rays: &RayTable,
     tally: &mut T,
 ) -> [u8; LANES] {
@@ -512,6 +526,7 @@ fn march_group<T: Tally>(
         .into_iter()
         .fold(0u32, |m, n| m.max(n as u32));
     let window = hiz.and_then(|h| SkipWindow::new(st, h.window, WINDOW));
+    let ball = window.as_ref().map(|_| BallLanes::new(st.p, c, lines));
     let long = hiz
         .and_then(|h| h.long)
         .and_then(|t| SkipWindow::new(st, t, LONG_WINDOW));
@@ -519,7 +534,7 @@ fn march_group<T: Tally>(
     // first (empty space comes in long runs: on the nave 90% of the tests that pass
     // follow one that passed).
     let mut chained = false;
-    let screen = Screen::new(st.p, c);
+    let screen = Screen::new(st.p, c, lines);
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(lanes_in(st.march));
     let fetch = |i: u32, mask: F32s| {
@@ -552,8 +567,9 @@ fn march_group<T: Tally>(
                 // After a test that passed, the long window first; then the usual one.
                 let first = if chained { long.as_ref() } else { None };
                 chained = false;
+                let ball = ball.as_ref().expect("made with the window");
                 for w in first.into_iter().chain([win]) {
-                    let (pass, leave, read) = w.test(st, s, count, c, i);
+                    let (pass, leave, read) = w.test(st, ball, s, count, c, i);
                     let bits = live.to_bitmask();
                     tally.window(read, bits & !pass == 0);
                     if w.samples == LONG_WINDOW {
@@ -788,17 +804,16 @@ struct Screen {
 
 impl Screen {
     /// The screen of marches from the view-space points `p`.
-    fn new(p: [F32s; 3], c: &SsroConstants) -> Self {
+    fn new(p: [F32s; 3], c: &SsroConstants, l: &ssro::RayLines) -> Self {
         let splat = F32s::splat;
-        let (w, h) = (c.width as f32, c.height as f32);
         let far = p.iter().fold(F32s::ZERO, |m, v| m.max(v.abs()));
         let beyond = !far.simd_lt(splat(SCREEN_LIMIT));
         let kt = c.tx.abs() + c.ty.abs() + 1.0;
         Screen {
-            au: splat(2.0 * c.tx / w),
-            bu: splat(c.tx / w - c.tx),
-            av: splat(-2.0 * c.ty / h),
-            bv: splat(c.ty - c.ty / h),
+            au: splat(l.au),
+            bu: splat(l.bu),
+            av: splat(l.av),
+            bv: splat(l.bv),
             kt: beyond.select(splat(f32::INFINITY), splat(kt)),
             radius: splat(c.radius),
         }
@@ -837,8 +852,9 @@ impl Screen {
 /// The empty-space test of every lane's next [`WINDOW`] samples at once: for each lane,
 /// whether none of samples `i..i + WINDOW` can block ([`SkipPlane::region_cannot_block`]
 /// over the tiles that hold their texels, [`MinDepthTiles::min_over`], the same
-/// arithmetic on the lanes), and whether the last of them that exists is outside the
-/// image (the march ends there).
+/// arithmetic on the lanes, and where that fails [`ssro::SkipBall::region_outside`]),
+/// and whether the last of them that exists is outside the image (the march ends
+/// there).
 struct SkipWindow<'a> {
     /// Samples per window.
     samples: u32,
@@ -873,6 +889,7 @@ impl<'a> SkipWindow<'a> {
     fn test(
         &self,
         st: &Starts,
+        ball: &BallLanes,
         s: [F32s; 2],
         count: I32s,
         c: &SsroConstants,
@@ -913,8 +930,76 @@ impl<'a> SkipWindow<'a> {
         );
         let mq = mx * qx + my * qy - mz;
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
-        let pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
+        let mut pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
+        // The ball only where the plane left a lane that read: computed at every test,
+        // without the branch, it cost the dragon (where it rarely passes) 4-7%.
+        let fail = read & !pass;
+        if fail.to_bitmask() != 0 {
+            pass |= fail & ball.region_outside(zmin, (lx, hx), (ly, hy));
+        }
         (pass.to_bitmask(), exist & !inside, read.to_bitmask())
+    }
+}
+
+/// [`ssro::SkipBall`] and [`ssro::RayLines`] on the lanes, for a group's empty-space
+/// tests: [`BallLanes::region_outside`] is [`ssro::SkipBall::region_outside`], operation
+/// for operation.
+struct BallLanes {
+    kx: F32s,
+    ky: F32s,
+    k0: F32s,
+    cc: F32s,
+    /// Lanes whose `kx` (`ky`) is positive: their largest `q.P` is at the last column
+    /// (row).
+    kx_up: F32s,
+    ky_up: F32s,
+    au: F32s,
+    bu: F32s,
+    av: F32s,
+    bv: F32s,
+    x0: F32s,
+    y0: F32s,
+    shrink: F32s,
+}
+
+impl BallLanes {
+    /// [`ssro::skip_ball`] of the lanes' points `p`, with the frame's lines `l`.
+    fn new([px, py, pz]: [F32s; 3], c: &SsroConstants, l: &ssro::RayLines) -> Self {
+        let splat = F32s::splat;
+        let slack = splat(l.slack) * (px.abs() + py.abs() + pz.abs());
+        let (kx, ky) = (splat(l.au) * px, splat(l.av) * py);
+        let sigma = ssro::SKIP_BALL_SLACK;
+        let p2 = px * px + py * py + pz * pz;
+        let r2 = c.radius * c.radius;
+        BallLanes {
+            kx,
+            ky,
+            k0: (splat(l.bu) * px + splat(l.bv) * py - pz) + slack,
+            cc: splat(1.0 - sigma) * p2 - splat((1.0 + sigma) * r2),
+            kx_up: kx.simd_gt(F32s::ZERO),
+            ky_up: ky.simd_gt(F32s::ZERO),
+            au: splat(l.au),
+            bu: splat(l.bu),
+            av: splat(l.av),
+            bv: splat(l.bv),
+            x0: splat(l.x0),
+            y0: splat(l.y0),
+            shrink: splat(l.shrink),
+        }
+    }
+
+    /// The lanes whose boxes of columns `x.0..=x.1` and rows `y.0..=y.1`, at depths from
+    /// `zmin` on, lie outside their balls ([`ssro::SkipBall::region_outside`]).
+    #[inline(always)]
+    fn region_outside(&self, zmin: F32s, x: (F32s, F32s), y: (F32s, F32s)) -> F32s {
+        let cu = self.x0.max(x.0).min(x.1).mul_add(self.au, self.bu);
+        let cv = self.y0.max(y.0).min(y.1).mul_add(self.av, self.bv);
+        let a = cv.mul_add(cv, cu.mul_add(cu, F32s::splat(1.0))) * self.shrink;
+        let bx = self.kx_up.select(x.1, x.0);
+        let by = self.ky_up.select(y.1, y.0);
+        let b = bx.mul_add(self.kx, by.mul_add(self.ky, self.k0));
+        let t = zmin * a;
+        t.simd_gt(b) & (t - (b + b)).mul_add(zmin, self.cc).simd_gt(F32s::ZERO)
     }
 }
 
@@ -1319,7 +1404,7 @@ mod gather {
 #[cfg(test)]
 mod tests {
     use super::gather::{gather, gather_masked, gather_texels};
-    use super::{F32s, I32s, Screen, LANES};
+    use super::{BallLanes, F32s, I32s, Screen, LANES};
     use glam::Vec3;
     use ssro_core::camera::Projection;
     use ssro_core::ssro::{self, reconstruct_with, RayTable};
@@ -1357,6 +1442,78 @@ mod tests {
             }
             f32::from_bits((v.to_bits() as i32 + d) as u32)
         }
+    }
+
+    /// The lanes' ball test gives, lane by lane, the core's
+    /// [`ssro::SkipBall::region_outside`] on the same box and depth, on boxes about the
+    /// depths where it decides (the far side of each lane's ball along the box's
+    /// nearest ray), at several image sizes and fields of view; and both pass and fail.
+    #[test]
+    fn the_lanes_ball_test_is_the_cores() {
+        let mut rng = Rng(3);
+        let (mut passed, mut failed, mut differ) = (0u32, 0u32, 0u32);
+        for (w, h, fov) in [(1280, 1024, 60.0), (333, 77, 120.0), (4096, 16, 10.0)] {
+            let proj = Projection::new(w, h, fov);
+            let rays = RayTable::new(&proj);
+            let params = SsroParams {
+                radius: 3.0,
+                ..SsroParams::default()
+            };
+            let c = SsroConstants::new(&params, &proj).unwrap();
+            let lines = ssro::ray_lines(&c);
+            for _ in 0..500 {
+                let mut lanes = Vec::new();
+                for _ in 0..LANES {
+                    let (x0, y0) = (
+                        (rng.unit() * w as f32) as u32,
+                        (rng.unit() * h as f32) as u32,
+                    );
+                    let p = reconstruct_with(&rays, x0, y0, rng.log(0.5, 50.0));
+                    let mut at = |v: u32, n: u32| {
+                        (v as f32 + (rng.unit() - 0.5) * 40.0)
+                            .clamp(0.0, (n - 1) as f32)
+                            .floor()
+                    };
+                    let (xa, xb, ya, yb) = (at(x0, w), at(x0, w), at(y0, h), at(y0, h));
+                    let (x, y) = ((xa.min(xb), xa.max(xb)), (ya.min(yb), ya.max(yb)));
+                    let z = -p.z * rng.log(0.5, 2.0);
+                    lanes.push((p, x, y, z));
+                }
+                let v = |f: &dyn Fn(usize) -> f32| F32s::new(std::array::from_fn(f));
+                let p = [0, 1, 2].map(|k| v(&|l| lanes[l].0[k]));
+                let ball = BallLanes::new(p, &c, &lines);
+                let got = ball
+                    .region_outside(
+                        v(&|l| lanes[l].3),
+                        (v(&|l| lanes[l].1 .0), v(&|l| lanes[l].1 .1)),
+                        (v(&|l| lanes[l].2 .0), v(&|l| lanes[l].2 .1)),
+                    )
+                    .to_bitmask();
+                for (l, &(p, x, y, z)) in lanes.iter().enumerate() {
+                    let want = ssro::skip_ball(p, c.radius, &lines).region_outside(z, x, y, &lines);
+                    // Without FMA the lanes' multiply-adds round twice, the core's once.
+                    if cfg!(target_feature = "fma") {
+                        assert_eq!(
+                            got >> l & 1 == 1,
+                            want,
+                            "lane {l}: P {p} box {x:?} {y:?} z {z}"
+                        );
+                    } else if (got >> l & 1 == 1) != want {
+                        differ += 1;
+                    }
+                    if want {
+                        passed += 1;
+                    } else {
+                        failed += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            passed > 1000 && failed > 1000,
+            "{passed} passed, {failed} failed"
+        );
+        assert!(differ * 1000 <= passed + failed, "{differ} lanes differ");
     }
 
     /// Every sample the exact blocked test blocks passes the screen, on samples placed
@@ -1416,7 +1573,7 @@ mod tests {
                     let v = |f: &dyn Fn(usize) -> f32| F32s::new(std::array::from_fn(f));
                     let p = [0, 1, 2].map(|k| v(&|l| lanes[l].0[k]));
                     let n = [0, 1, 2].map(|k| v(&|l| lanes[l].1[k]));
-                    let screen = Screen::new(p, &c);
+                    let screen = Screen::new(p, &c, &ssro::ray_lines(&c));
                     let may = screen
                         .may_block(
                             v(&|l| lanes[l].3 as f32),

@@ -9,7 +9,7 @@
 //!   no back-face culling, back faces of double-sided materials get reversed normals).
 //! - [`ssro_pass`]: screen-space reflection occlusion over any G-buffer, calling
 //!   [`ssro_core::ssro::visibility`]'s march for a block of [`lanes::LANES`] pixels at
-//!   a time (4 x 4 with AVX-512, else 4 x 2), in lockstep ([`lanes`], the same results
+//!   a time (4 x 4 with AVX-512, else 2 x 4), in lockstep ([`lanes`], the same results
 //!   bit for bit). Usable alone with your own depth and normals.
 //! - [`composite`]: the shading of DESIGN.md section 4 into linear RGB.
 //! - [`denoise`]: the edge-aware filter that turns jittered binary visibility into graded.

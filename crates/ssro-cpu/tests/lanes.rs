@@ -105,7 +105,7 @@ fn variants(radius: f32) -> Vec<(&'static str, SsroParams)> {
 
 #[test]
 fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
-    // Neither size a multiple of a block's (4 x 4 or 4 x 2), so the blocks at the right
+    // Neither size a multiple of a block's (4 x 4 or 2 x 4), so the blocks at the right
     // and bottom edges, set up one pixel at a time, run too.
     let (w, h) = (203, 157);
     let (mut checked, mut background) = (0, 0);
@@ -271,6 +271,98 @@ fn the_depth_bound_holds_samples_straight_behind_the_pixel_at_the_radius() {
     assert!(blocked > 1_000, "{blocked} blocked");
 }
 
+/// The ball test ([`ssro::SkipBall::region_outside`]) never lets a box skip where a texel
+/// in it, at a depth from the box's `zmin` on, is within the radius as the march computes
+/// it (`reconstruct_with` of the table's ray, less `P`, no longer than the radius), and
+/// it does let boxes skip: at the depths where it is tightest (within a millionth of
+/// the far side of the ball, along a texel's own ray), on boxes of one texel and wider,
+/// across image sizes and fields of view.
+#[test]
+fn the_ball_test_never_skips_a_texel_within_the_radius() {
+    let mut rng = Rng(11);
+    let (mut within, mut outside) = (0u32, 0u32);
+    for k in 0..20_000 {
+        let (w, h) = (
+            64 + (rng.next() * 2000.0) as u32,
+            64 + (rng.next() * 1500.0) as u32,
+        );
+        let fov = 20.0 + 130.0 * rng.next();
+        let proj = ssro_core::Projection::new(w, h, fov);
+        let params = SsroParams {
+            radius: 0.01 + 8.0 * rng.next(),
+            ..SsroParams::default()
+        };
+        let c = SsroConstants::new(&params, &proj).expect("valid constants");
+        let rays = ssro::RayTable::new(&proj);
+        let lines = ssro::ray_lines(&c);
+        // The pixel's point, on a random texel's ray.
+        let (px, py) = (
+            (rng.next() * w as f32) as u32 % w,
+            (rng.next() * h as f32) as u32 % h,
+        );
+        let zp = 0.2 + 30.0 * rng.next();
+        let p = ssro::reconstruct_with(&rays, px, py, zp);
+        let ball = ssro::skip_ball(p, c.radius, &lines);
+        for _ in 0..20 {
+            // A texel near the pixel (most boxes the march tests lie within a few
+            // windows of it), and a box around it.
+            let reach = if k % 2 == 0 { 8.0 } else { 200.0 };
+            let at = |v: u32, n: u32, r: &mut Rng| {
+                (v as f32 + (r.next() * 2.0 - 1.0) * reach).clamp(0.0, (n - 1) as f32) as u32
+            };
+            let (x, y) = (at(px, w, &mut rng), at(py, h, &mut rng));
+            let grow = |v: u32, n: u32, r: &mut Rng| {
+                let e = (r.next() * 12.0) as u32;
+                (
+                    v.saturating_sub(e) as f32,
+                    (v + (r.next() * 12.0) as u32).min(n - 1) as f32,
+                )
+            };
+            let (bx, by) = if rng.next() < 0.3 {
+                ((x as f32, x as f32), (y as f32, y as f32))
+            } else {
+                (grow(x, w, &mut rng), grow(y, h, &mut rng))
+            };
+            // Depths about the far side of the ball along this texel's ray (in f64),
+            // where the test is tightest, and some anywhere beyond the pixel.
+            let q = ssro::PixelRays::ray(&rays, x, y);
+            let qv = glam::DVec3::new(q.x as f64, q.y as f64, -1.0);
+            let pd = p.as_dvec3();
+            let (a, b, cc) = (
+                qv.length_squared(),
+                qv.dot(pd),
+                pd.length_squared() - (c.radius as f64).powi(2),
+            );
+            let disc = b * b - a * cc;
+            let z = if disc > 0.0 && rng.next() < 0.8 {
+                let far = (b + disc.sqrt()) / a;
+                (far * (1.0 + 2e-6 * (rng.next() as f64 - 0.5))) as f32
+            } else {
+                zp * (0.5 + 3.0 * rng.next())
+            };
+            if !(z > 0.0) {
+                continue;
+            }
+            let len = (ssro::reconstruct_with(&rays, x, y, z) - p).length();
+            let skips = ball.region_outside(z, bx, by, &lines);
+            if len <= c.radius {
+                within += 1;
+                assert!(
+                    !skips,
+                    "{w}x{h} fov {fov} radius {}: P {p}, texel ({x}, {y}) at {z} is {len} away, box {bx:?} {by:?}",
+                    c.radius
+                );
+            } else if skips {
+                outside += 1;
+            }
+        }
+    }
+    assert!(
+        within > 50_000 && outside > 50_000,
+        "{within} within, {outside} skipped"
+    );
+}
+
 /// Images fewer tiles wide or high than the longest run (here 3 x 2 tiles of 8 px): the
 /// runs that would leave them are clamped, and every box is still bounded, exactly on the
 /// whole image.
@@ -419,9 +511,12 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
 #[test]
 fn the_pass_checks_every_pixel_of_the_gbuffer_wherever_it_sits() {
     let b = builtin::scene("knot").unwrap();
-    // Neither size a multiple of a block's: the last column of blocks is 2 wide and the
-    // last band 1 high.
-    let (w, h) = (LANES as u32 * 4 + 6, 4 * BAND as u32 * 3 + 1);
+    // Neither size a multiple of a block's: the last column of blocks is half a block
+    // wide and the last band 1 high.
+    let (w, h) = (
+        (LANES * 4 + BLOCK_W + BLOCK_W / 2) as u32,
+        4 * BAND as u32 * 3 + 1,
+    );
     let cam = b.scene.default_camera(w, h).unwrap();
     let g = ssro_cpu::render_gbuffer(&SceneBvh::build(&b.scene).unwrap(), &cam, None).unwrap();
     let (w, h) = (w as usize, h as usize);

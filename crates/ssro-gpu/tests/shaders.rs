@@ -151,6 +151,9 @@ fn wgsl_mirrors_the_core_functions_by_name() {
         "visibility",
         "cone_half_space",
         "region_cannot_block",
+        "ray_lines",
+        "skip_ball",
+        "region_outside",
         "env_uv",
         "sh9_basis",
         "fresnel_schlick",
@@ -184,6 +187,7 @@ fn the_skip_constants_and_tile_layout_are_the_cores() {
         ("SKIP_SIN", ssro::SKIP_SIN as f64),
         ("SKIP_COS", ssro::SKIP_COS as f64),
         ("SKIP_FAR_MARGIN", ssro::SKIP_FAR_MARGIN as f64),
+        ("SKIP_BALL_SLACK", ssro::SKIP_BALL_SLACK as f64),
         ("EDGE_VISIBLE", ssro::EDGE_VISIBLE as f64),
         ("NO_SURFACE", ssro::NO_SURFACE as f64),
     ] {
