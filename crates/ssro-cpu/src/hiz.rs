@@ -11,6 +11,16 @@
 //! is one gather instead of four. With the lanes in blocks of 4 x 4, 80% pass (before the
 //! long windows of `lanes::LONG_WINDOW` were added).
 //!
+//! Only the nearest depth is kept. Farthest-depth tiles beside them (same sizes and
+//! layout, read only where the plane and ball tests both fail) let a window be skipped
+//! where every texel is nearer than the ball (`z < z_P - radius`: the march passes behind
+//! a foreground surface). That took 2.8% of the group steps off the nave, 0.7% off the
+//! dragon and 4.4% off the cathedral, but building those tiles (for both window lengths)
+//! and reading them made the pass 10%, 3% and 8% slower (median ratios, rep by rep in one
+//! process, 2026-12-17), so they were dropped. (The plane test gains nothing from them:
+//! the camera lies on the side of `SkipPlane::m` that can block, so no texel is below the
+//! plane for being near.)
+//!
 //! The GPU pass builds the same tiles (`tiles_base` and `tiles_runs` in
 //! `shaders/ssro.wgsl`) and reads them in `skip_window`.
 
