@@ -211,9 +211,11 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     // the next SKIP_WINDOW, which cannot block (the same results).
     var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
     var sb = SkipBall(0.0, 0.0, 0.0, 0.0);
-    let lines = ray_lines(c);
+    // Made only where the tiles are: passes without them are spared its divisions.
+    var lines = RayLines(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     if (c.edge == EDGE_VISIBLE && skip_tiles()) {
         sp = cone_half_space(p, n, cos_t, c.radius);
+        lines = ray_lines(c);
         sb = skip_ball(p, c.radius, lines);
     }
     var i = 0u;

@@ -714,15 +714,12 @@ pub fn ray_lines(c: &SsroConstants) -> RayLines {
 /// [`skip_ball`] and [`SkipBall::region_outside`].
 ///
 /// It finds what [`SkipPlane`] misses: samples in front of the plane and within the
-/// depths `z_P +- R`, but too far to the side. With it the CPU pass took 26% fewer
-/// group steps on the nave, 17% on the cathedral and 0.5% on the dragon, and on the
-/// EPYC VM it was 12-13% faster on the nave, 9-11% on the cathedral and 2-4% on the
-/// dragon (median per-rep ratios, the two as instances in one process, both orders;
-/// the dragon's within the noise of two identical instances). The same bound on the
-/// near side of the ball, from tiles that also hold the farthest depth, gave about 2-4%
-/// fewer steps (nave, cathedral) in a cruder scratch form of this test, for a second
-/// read per test; with the exact depth range of each window's own samples instead of
-/// the tiles', 22% (nave), 16% and 7.5% fewer again.
+/// depths `z_P +- R`, but too far to the side. With it the CPU pass takes 26% fewer
+/// group steps on the nave (2.29M against 3.09M), 17% on the cathedral (3.05M against
+/// 3.70M) and 0.5% on the dragon, and on the EPYC VM it was 11-13% faster on the nave,
+/// 6-8% on the cathedral and no faster on the dragon (median per-rep ratios, with and
+/// without it in one process, both orders). Skipping where the texels are all nearer
+/// than the ball instead cost more than it saved (`ssro_cpu::hiz`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SkipBall {
     /// `q.P <= x kx + y ky + k0` for the ray `q` of every texel `(x, y)`: the [`RayLines`]

@@ -177,11 +177,11 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 pub const BLOCK_W: usize = 4;
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
 /// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 8 lanes,
-/// 2 x 4 took fewer group steps than 4 x 2 (nave 2.29M against 2.36M, cathedral 3.05M
-/// against 3.19M, dragon 1.097M against 1.091M; 8 x 1 took 2.77M, 3.61M, 1.13M) and was
-/// faster on the EPYC VM: medians of 9 in three alternated runs of separate builds, nave
-/// 101-107 against 104-114 ms, cathedral 127-133 against 134-146, dragon 39-41 against
-/// 38-42 (the same).
+/// 2 x 4 takes fewer group steps than 4 x 2 (nave 2.29M against 2.36M, cathedral 3.05M
+/// against 3.19M; dragon 1.097M against 1.091M). Their times, separate builds alternated
+/// on the EPYC VM, were within its noise (medians of 9 to 15: nave 77-85 ms against
+/// 80-86, cathedral 91-112 against 95-109, dragon 32-39 against 26-36); 2 x 4 is kept for
+/// its steps.
 #[cfg(not(target_feature = "avx512f"))]
 pub const BLOCK_W: usize = 2;
 /// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
@@ -525,8 +525,10 @@ fn march_group<T: Tally>(
         .to_array()
         .into_iter()
         .fold(0u32, |m, n| m.max(n as u32));
-    let window = hiz.and_then(|h| SkipWindow::new(st, h.window, WINDOW));
-    let ball = window.as_ref().map(|_| BallLanes::new(st.p, c, lines));
+    // The window test, and the ball that it tries where its plane fails.
+    let window = hiz
+        .and_then(|h| SkipWindow::new(st, h.window, WINDOW))
+        .map(|w| (w, BallLanes::new(st.p, c, lines)));
     let long = hiz
         .and_then(|h| h.long)
         .and_then(|t| SkipWindow::new(st, t, LONG_WINDOW));
@@ -562,12 +564,11 @@ fn march_group<T: Tally>(
     while i < ends {
         // Lanes past their last sample are done.
         live &= exists(i);
-        if let Some(win) = &window {
+        if let Some((win, ball)) = &window {
             if i >= WINDOW && i.is_multiple_of(WINDOW) {
                 // After a test that passed, the long window first; then the usual one.
                 let first = if chained { long.as_ref() } else { None };
                 chained = false;
-                let ball = ball.as_ref().expect("made with the window");
                 for w in first.into_iter().chain([win]) {
                     let (pass, leave, read) = w.test(st, ball, s, count, c, i);
                     let bits = live.to_bitmask();
@@ -932,7 +933,8 @@ impl<'a> SkipWindow<'a> {
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
         let mut pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
         // The ball only where the plane left a lane that read: computed at every test,
-        // without the branch, it cost the dragon (where it rarely passes) 4-7%.
+        // without the branch, the pass was 0-4% slower on the nave and the cathedral (the
+        // dragon, where the ball rarely passes, within noise).
         let fail = read & !pass;
         if fail.to_bitmask() != 0 {
             pass |= fail & ball.region_outside(zmin, (lx, hx), (ly, hy));
@@ -1422,6 +1424,15 @@ mod tests {
         I32s::new(std::array::from_fn(|l| if l == k { v } else { l as i32 }))
     }
 
+    /// Image sizes and fields of view the lane tests run at: ordinary, small and wide,
+    /// and long and narrow.
+    const FRAMES: [(u32, u32, f32); 3] = [(1280, 1024, 60.0), (333, 77, 120.0), (4096, 16, 10.0)];
+
+    /// A vector whose lane `l` is `f(l)`.
+    fn by_lane(f: &dyn Fn(usize) -> f32) -> F32s {
+        F32s::new(std::array::from_fn(f))
+    }
+
     /// A small deterministic generator (PCG hashes of a counter), uniform in `[0, 1)`.
     struct Rng(u32);
 
@@ -1429,6 +1440,13 @@ mod tests {
         fn unit(&mut self) -> f32 {
             self.0 = self.0.wrapping_add(1);
             (ssro::pcg_hash(self.0) >> 8) as f32 / (1u32 << 24) as f32
+        }
+        /// A pixel of a `w x h` image, uniform.
+        fn pixel(&mut self, w: u32, h: u32) -> (u32, u32) {
+            (
+                (self.unit() * w as f32) as u32,
+                (self.unit() * h as f32) as u32,
+            )
         }
         /// Log-uniform in `[lo, hi)`.
         fn log(&mut self, lo: f32, hi: f32) -> f32 {
@@ -1452,7 +1470,7 @@ mod tests {
     fn the_lanes_ball_test_is_the_cores() {
         let mut rng = Rng(3);
         let (mut passed, mut failed, mut differ) = (0u32, 0u32, 0u32);
-        for (w, h, fov) in [(1280, 1024, 60.0), (333, 77, 120.0), (4096, 16, 10.0)] {
+        for (w, h, fov) in FRAMES {
             let proj = Projection::new(w, h, fov);
             let rays = RayTable::new(&proj);
             let params = SsroParams {
@@ -1464,10 +1482,7 @@ mod tests {
             for _ in 0..500 {
                 let mut lanes = Vec::new();
                 for _ in 0..LANES {
-                    let (x0, y0) = (
-                        (rng.unit() * w as f32) as u32,
-                        (rng.unit() * h as f32) as u32,
-                    );
+                    let (x0, y0) = rng.pixel(w, h);
                     let p = reconstruct_with(&rays, x0, y0, rng.log(0.5, 50.0));
                     let mut at = |v: u32, n: u32| {
                         (v as f32 + (rng.unit() - 0.5) * 40.0)
@@ -1479,7 +1494,7 @@ mod tests {
                     let z = -p.z * rng.log(0.5, 2.0);
                     lanes.push((p, x, y, z));
                 }
-                let v = |f: &dyn Fn(usize) -> f32| F32s::new(std::array::from_fn(f));
+                let v = by_lane;
                 let p = [0, 1, 2].map(|k| v(&|l| lanes[l].0[k]));
                 let ball = BallLanes::new(p, &c, &lines);
                 let got = ball
@@ -1524,7 +1539,7 @@ mod tests {
     fn the_screen_lets_through_every_sample_that_blocks() {
         let mut rng = Rng(7);
         let (mut blocked, mut far_misses, mut far_passed) = (0u32, 0u32, 0u32);
-        for (w, h, fov) in [(1280, 1024, 60.0), (333, 77, 120.0), (4096, 16, 10.0)] {
+        for (w, h, fov) in FRAMES {
             let proj = Projection::new(w, h, fov);
             let rays = RayTable::new(&proj);
             for radius in [0.5f32, 6.0, 1e4, f32::INFINITY] {
@@ -1539,10 +1554,7 @@ mod tests {
                     let near = rng.unit() < 0.75;
                     let mut lanes = Vec::new();
                     for _ in 0..LANES {
-                        let (x0, y0) = (
-                            (rng.unit() * w as f32) as u32,
-                            (rng.unit() * h as f32) as u32,
-                        );
+                        let (x0, y0) = rng.pixel(w, h);
                         let z0 = rng.log(0.01, 1e4);
                         let p = reconstruct_with(&rays, x0, y0, z0);
                         let (x, y) = (
@@ -1570,7 +1582,7 @@ mod tests {
                     } else {
                         radius.min(f32::MAX)
                     };
-                    let v = |f: &dyn Fn(usize) -> f32| F32s::new(std::array::from_fn(f));
+                    let v = by_lane;
                     let p = [0, 1, 2].map(|k| v(&|l| lanes[l].0[k]));
                     let n = [0, 1, 2].map(|k| v(&|l| lanes[l].1[k]));
                     let screen = Screen::new(p, &c, &ssro::ray_lines(&c));
