@@ -48,6 +48,15 @@
 //! when the crate is compiled, by `target_feature = "avx512f"`: the workspace builds for
 //! the CPU that builds it (`.cargo/config.toml`).
 //!
+//! What the depth reads cost: with every read sent to the image's first 4096 texels
+//! (always cached; the marches then take other steps), a group step cost 28-30% less on
+//! the EPYC VM, so cache misses are about a quarter of the march. Two layouts meant to
+//! cut them were slower, as median per-rep ratios in one process: a copy of the depth
+//! made each frame in 4 x 4 texel tiles (one cache line each) and read by the march, 1.03
+//! to 1.06 with its copy; the bands walked in column stripes of 64 to 256 pixels, top to
+//! bottom, so that what a band reads is still in L2 for the band below, 0.97 to 1.13
+//! (below 1 only once: the nave in stripes of 128).
+//!
 //! The ratios quoted in this module's docs were mostly measured with both variants in
 //! one function behind a runtime switch, which changes how both compile; one such
 //! result was reversed when the variants were built as separate instances (a
@@ -87,7 +96,11 @@ pub const LANES: usize = 16;
 /// the AMD EPYC VM (AVX2, where 256-bit FMAs issue at half the 128-bit rate: one per
 /// cycle against two, in a probe) a 4-lane SSE build (blocks of 2 x 2) was still slower
 /// than this one: dragon 44.2-45.1 against 37.4-37.8 ms, nave 129-132 against 116-128,
-/// cathedral 149-152 against 131-135 (medians of 9, three alternated runs).
+/// cathedral 149-152 against 131-135 (medians of 9, three alternated runs). Sixteen lanes
+/// as two AVX registers (`wide`'s `f32x16` without AVX-512, blocks of 4 x 4) take half
+/// the group steps (nave 1.27M, dragon 0.57M, cathedral 1.69M) but were not faster:
+/// medians of 7 alternated runs of the two builds, nave 87.8 against 72.1 ms, cathedral
+/// 100 against 108, dragon 29.3 against 31.5, each within this VM's spread.
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
@@ -1105,7 +1118,10 @@ fn depth_ok(z: F32s) -> F32s {
 /// block's depths; `normals` are the image's.
 ///
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
-/// (`skip_empty` off, or steps too long for the tiles) they are not made.
+/// (`skip_empty` off, or steps too long for the tiles) they are not made. This set-up is
+/// about a sixth of the dragon's pass: 8.3 ms with every march cut off, 2.2 ms without
+/// the set-up either, of 37 ms (medians, one process). The start offsets' PCG hash done
+/// on the lanes (`u32x8`) instead of per lane gave no gain (ratios 0.99 to 1.00).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_starts<const PLANES: bool>(
