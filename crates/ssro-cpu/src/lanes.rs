@@ -494,7 +494,9 @@ impl Starts {
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
 /// none of them can block, in any lane, those steps are not taken. After such a skip the
 /// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
-/// that fails.
+/// that fails. A test at step 0 as well took 10%, 8% and 6% of the group steps off the
+/// nave, dragon and cathedral, but most such tests fail (the pixel's own surface is near),
+/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
