@@ -1312,6 +1312,9 @@ mod gather {
     /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
     /// one process, both orders: dragon 0.96-0.98, nave 0.95-0.97, cathedral 0.95-0.96).
     /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
+    /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
+    /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
+    /// VM (ratios 0.96 to 1.05, each case's sign flipping with the order).
     #[inline(always)]
     pub fn gather_texels(
         image: &[f32],
