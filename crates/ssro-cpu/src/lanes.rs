@@ -97,7 +97,7 @@ pub const LANES: usize = 16;
 /// cycle against two, in a probe) a 4-lane SSE build (blocks of 2 x 2) was still slower
 /// than this one: dragon 44.2-45.1 against 37.4-37.8 ms, nave 129-132 against 116-128,
 /// cathedral 149-152 against 131-135 (medians of 9, three alternated runs). Sixteen lanes
-/// as two AVX registers (`wide`'s `f32x16` without AVX-512, blocks of 4 x 4) take half
+/// as two AVX registers (`wide`'s `f32x16` without AVX-512, blocks of 4 x 4) take 52-56% of
 /// the group steps (nave 1.27M, dragon 0.57M, cathedral 1.69M) but were not faster:
 /// medians of 7 alternated runs of the two builds, nave 87.8 against 72.1 ms, cathedral
 /// 100 against 108, dragon 29.3 against 31.5, each within this VM's spread.
