@@ -112,7 +112,9 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 /// for it ([`SkipTiles::long`]); where it fails, the [`WINDOW`] test follows at once.
 /// Median per-rep ratios to [`WINDOW`] tests alone: nave 0.91, cathedral 0.94-0.96,
 /// dragon 0.98-1.02; four times [`WINDOW`] after a long window passed gained about 1%
-/// more, within noise.
+/// more, within noise. Without the [`WINDOW`] test where a long one fails, the nave took
+/// 21% more group steps and the cathedral 21% (the dragon 2%), and the pass was 4-7%,
+/// 5-9% and 2% slower (median per-rep ratios, both orders).
 pub const LONG_WINDOW: u32 = 2 * WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
