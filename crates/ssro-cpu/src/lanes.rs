@@ -498,7 +498,10 @@ impl Starts {
 /// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
 /// that fails. A test at step 0 as well took 10%, 8% and 6% of the group steps off the
 /// nave, dragon and cathedral, but most such tests fail (the pixel's own surface is near),
-/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01.
+/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01. Backing off
+/// after tests that fail (leaving out the next test after each failure, or `k - 1` tests
+/// after the `k`th failure in a row) took out 7% or 3% of the nave's tests for 12% or
+/// 3% more group steps: 1-4% slower, or 0-3% faster, within noise.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
@@ -1064,7 +1067,8 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
 /// `vgatherdps` costs 17-19 ns from L1 whatever its mask, 16 scalar reads put into a
 /// vector 23-26 ns. Against the six gathers this replaced, two binaries run alternately
 /// (6 pairs each): dragon faster in 5 (median ratio 0.94), nave in 5 (0.955), the
-/// cathedral mixed (0.99).
+/// cathedral mixed (0.99). Making these vectors in registers (`lanes_of`) rather than
+/// from arrays in memory changed nothing measurable on the EPYC VM (ratios 0.97-1.01).
 #[inline(always)]
 fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
     let rows = block_rows(data, first, stride);
