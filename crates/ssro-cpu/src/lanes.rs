@@ -498,10 +498,10 @@ impl Starts {
 /// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
 /// that fails. A test at step 0 as well took 10%, 8% and 6% of the group steps off the
 /// nave, dragon and cathedral, but most such tests fail (the pixel's own surface is near),
-/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01. Backing off
+/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01 (one order). Backing off
 /// after tests that fail (leaving out the next test after each failure, or `k - 1` tests
 /// after the `k`th failure in a row) took out 7% or 3% of the nave's tests for 12% or
-/// 3% more group steps: 1-4% slower, or 0-3% faster, within noise.
+/// 3% more group steps: ratios 0.98 to 1.04, or 0.97 to 1.00 (both orders), within noise.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
@@ -1068,7 +1068,7 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
 /// vector 23-26 ns. Against the six gathers this replaced, two binaries run alternately
 /// (6 pairs each): dragon faster in 5 (median ratio 0.94), nave in 5 (0.955), the
 /// cathedral mixed (0.99). Making these vectors in registers (`lanes_of`) rather than
-/// from arrays in memory changed nothing measurable on the EPYC VM (ratios 0.97-1.01).
+/// from arrays in memory changed nothing measurable on the EPYC VM (ratios 0.99-1.03).
 #[inline(always)]
 fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
     let rows = block_rows(data, first, stride);
@@ -1320,7 +1320,8 @@ mod gather {
     /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
     /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
     /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
-    /// VM (ratios 0.96 to 1.05, each case's sign flipping with the order).
+    /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
+    /// order, the nave's 1.02 and 1.015.
     #[inline(always)]
     pub fn gather_texels(
         image: &[f32],
