@@ -906,6 +906,13 @@ impl<'a> SkipWindow<'a> {
     /// Bits of `pass`, the mask of `leave` and the bits of the lanes that read a tile,
     /// per lane, for its samples `i..i + WINDOW`; `s` and `count` are the lanes' march
     /// origins and sample counts.
+    ///
+    /// What a test costs: each made twice (the copy's result unused) made the pass 1.19 to
+    /// 1.27 times as long on the nave and cathedral, 1.09-1.11 on the dragon (median
+    /// per-rep ratios, both orders): some 110 cycles a test with its reads cached, and the
+    /// tests a fifth to a quarter of those passes. Its `min` and `max` without their NaN checks (`fast_min`,
+    /// `fast_max`: the same values for the finite boxes of the lanes that read) gave
+    /// 0.98-1.02, within noise.
     #[inline]
     fn test(
         &self,
