@@ -1280,7 +1280,9 @@ mod gather {
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0;
     /// panics if one of those indices is out of bounds, as indexing does. The other
     /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
-    /// `vgatherdps` after checking the indices at once.
+    /// `vgatherdps` after checking the indices at once. For the tiles of the empty-space
+    /// tests, 8 lane reads as in `gather_texels` instead were within noise on the EPYC VM
+    /// (ratios 0.95-1.01, both orders).
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
