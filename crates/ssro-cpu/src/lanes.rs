@@ -503,7 +503,7 @@ impl Starts {
 /// after the `k`th failure in a row) took out 7% or 3% of the nave's tests for 12% or
 /// 3% more group steps: ratios 0.98 to 1.04, or 0.97 to 1.00 (both orders), within noise.
 /// Leaving out the test after a step whose screen let a lane through (a surface near)
-/// took out 3-5% of the tests for 1-4% more group steps: 0.97 to 1.01.
+/// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally>(
