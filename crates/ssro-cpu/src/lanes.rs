@@ -498,10 +498,11 @@ impl Starts {
 /// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
 /// that fails. A test at step 0 as well took 10%, 8% and 6% of the group steps off the
 /// nave, dragon and cathedral, but most such tests fail (the pixel's own surface is near),
-/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01 (one order). Backing off
-/// after tests that fail (leaving out the next test after each failure, or `k - 1` tests
-/// after the `k`th failure in a row) took out 7% or 3% of the nave's tests for 12% or
-/// 3% more group steps: ratios 0.98 to 1.04, or 0.97 to 1.00 (both orders), within noise.
+/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01 (one order).
+/// Backing off after tests that fail (leaving out the next test after each failure, or
+/// `k - 1` tests after the `k`th failure in a row) took out 7% or 3% of the nave's tests
+/// for 12% or 3% more group steps: ratios 0.98 to 1.04, or 0.97 to 1.00 (both orders),
+/// within noise.
 /// Leaving out the test after a step whose screen let a lane through (a surface near)
 /// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
 #[inline]
@@ -912,9 +913,9 @@ impl<'a> SkipWindow<'a> {
     /// What a test costs: each made twice (the copy's result unused) made the pass 1.19 to
     /// 1.27 times as long on the nave and cathedral, 1.09-1.11 on the dragon (median
     /// per-rep ratios, both orders): some 110 cycles a test with its reads cached, and the
-    /// tests a fifth to a quarter of those passes. Its `min` and `max` without their NaN checks (`fast_min`,
-    /// `fast_max`: the same values for the finite boxes of the lanes that read) gave
-    /// 0.98-1.02, within noise.
+    /// tests a fifth to a quarter of those passes. Its `min` and `max` without their NaN
+    /// checks (`fast_min`, `fast_max`: the same values for the finite boxes of the lanes
+    /// that read) gave 0.98-1.02, within noise.
     #[inline]
     fn test(
         &self,
