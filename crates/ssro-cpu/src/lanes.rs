@@ -37,7 +37,7 @@
 //! go to the scalar march.
 //!
 //! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's
-//! depths (`gather_texels`) are one masked `vgatherdps` with 16 lanes, and with 8 lanes
+//! depths (`Texels::read`) are one masked `vgatherdps` with 16 lanes, and with 8 lanes
 //! eight reads without bounds checks (faster on the AMD VM we measure on, whose gather is
 //! slow). Each lies in the image by construction (a position inside the image has a
 //! texel inside it), and lanes that do not march or whose sample is outside the image
@@ -562,13 +562,13 @@ fn march_group<T: Tally>(
     let screen = Screen::new(st.p, c, lines);
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(lanes_in(st.march));
+    let texels = gather::Texels::new(depth, c.width, c.height);
     let fetch = |i: u32, mask: F32s| {
         // Sample `i` of every lane (`i` is exact in f32). Inside the image a position is
         // not negative, so truncation is its floor: the texel the scalar march reads.
         // Outside, column, row and index are meaningless and never read or tested.
         let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
-        let (tx, ty, texel, z, inside) =
-            gather::gather_texels(depth, c.width, c.height, x, y, mask);
+        let (tx, ty, texel, z, inside) = texels.read(x, y, mask);
         Fetched {
             tx,
             ty,
@@ -584,11 +584,16 @@ fn march_group<T: Tally>(
     // step's verdicts, a superset of those marching now.
     let mut ahead: Option<Fetched> = None;
     let mut i = 0u32;
+    // The step of the next empty-space test: every WINDOW steps from the WINDOW-th, and
+    // at once again after one that passed. Counted rather than found by `i % WINDOW` at
+    // every step: 2.9% fewer instructions in the cathedral's pass (callgrind), median
+    // per-rep ratios nave 0.98-1.00, dragon 0.94-0.98, cathedral 0.94-0.96 (both orders).
+    let mut next_test = if window.is_some() { WINDOW } else { u32::MAX };
     while i < ends {
         // Lanes past their last sample are done.
         live &= exists(i);
         if let Some((win, ball)) = &window {
-            if i >= WINDOW && i.is_multiple_of(WINDOW) {
+            if i == next_test {
                 // After a test that passed, the long window first; then the usual one.
                 let first = if chained { long.as_ref() } else { None };
                 chained = false;
@@ -612,9 +617,11 @@ fn march_group<T: Tally>(
                     if live.to_bitmask() == 0 {
                         break;
                     }
+                    next_test = i;
                     ahead = None;
                     continue;
                 }
+                next_test = i + WINDOW;
             }
         }
         let cur = match ahead.take() {
@@ -1284,7 +1291,7 @@ mod gather {
     /// panics if one of those indices is out of bounds, as indexing does. The other
     /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
     /// `vgatherdps` after checking the indices at once. For the tiles of the empty-space
-    /// tests, 8 lane reads as in `gather_texels` instead were within noise on the EPYC VM
+    /// tests, 8 lane reads as in `Texels::read` instead were within noise on the EPYC VM
     /// (ratios 0.95-1.01, both orders).
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
@@ -1311,70 +1318,91 @@ mod gather {
             & y.simd_lt(F32s::splat(height as f32))
     }
 
-    /// The texels at positions `(x, y)` of a `width x height` image stored row by row in
-    /// `image`: for each lane, its texel column and row (the truncations of `x` and `y`,
-    /// their floors inside the image), the texel's index, whether the position lies in
-    /// the image ([`in_bounds`]), and the texel's value where it does and `mask` is set,
-    /// else 0.0. Outside the image column, row and index are meaningless. Panics where
-    /// `image` holds fewer than `width * height` values, or none.
-    ///
-    /// The indices it reads need no check of their own: a lane in the image has
-    /// `0 <= x < width`, so its column `0 <= tx <= width - 1` (both exact in `f32`, at
-    /// most 2^24), likewise its row, and its index `ty width + tx` lies in
-    /// `0..width * height`, which fits an `i32` and the slice (asserted).
-    ///
-    /// With 16 lanes (AVX-512) the values are one masked `vgatherdps`; with 8 they are
-    /// read lane by lane. On the AMD EPYC VM (AVX2, no AVX-512) we measure on, an 8-lane
-    /// `vgatherdps` from L1 costs about 15 ns, mask empty or not, and 8 scalar reads
-    /// into a vector about 7 ns (C probes); the pass was 2-5% faster with lane reads
-    /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
-    /// one process, both orders: dragon 0.96-0.98, nave 0.95-0.97, cathedral 0.95-0.96).
-    /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
-    /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
-    /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
-    /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
-    /// order, the nave's 1.02 and 1.015.
-    #[inline(always)]
-    pub fn gather_texels(
-        image: &[f32],
-        width: u32,
-        height: u32,
-        x: F32s,
-        y: F32s,
-        mask: F32s,
-    ) -> (I32s, I32s, I32s, F32s, F32s) {
-        const EXACT: u32 = 1 << 24;
-        let texels = u64::from(width) * u64::from(height);
-        assert!(
-            width <= EXACT && height <= EXACT && texels <= i32::MAX as u64,
-            "image of {width}x{height} texels"
-        );
-        assert!(texels <= image.len() as u64, "image slice too short");
-        assert!(!image.is_empty(), "an empty image");
-        let inside = in_bounds(x, y, width, height);
-        let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
-        let texel = ty * I32s::splat(width as i32) + tx;
-        let read = mask & inside;
-        #[cfg(target_feature = "avx512f")]
-        // SAFETY: every lane in `read` lies in the image, so its index lies in
-        // `0..width * height` and in `image` (see above).
-        #[allow(unsafe_code)]
-        let z = unsafe { read_lanes(image, texel, read) };
-        #[cfg(not(target_feature = "avx512f"))]
-        let z = {
-            // Lanes that do not read read index 0 (no branch per lane), then give 0.0.
-            let reads: I32s = wide::bytemuck::cast(read);
-            let at = (texel & reads).to_array();
+    /// A `width x height` image stored row by row, checked once so that its reads
+    /// ([`Texels::read`]) need no check of their own: made once per group of lanes, the
+    /// checks left the march's step (with indices read as `u32`, which needs no sign
+    /// extension, 5% fewer instructions in the cathedral's pass under callgrind).
+    pub struct Texels<'a> {
+        image: &'a [f32],
+        width: I32s,
+        w: F32s,
+        h: F32s,
+    }
+
+    impl<'a> Texels<'a> {
+        /// Panics where `image` holds fewer than `width * height` values, or none, or the
+        /// image has more than 2^31 - 1 texels or a side over 2^24.
+        pub fn new(image: &'a [f32], width: u32, height: u32) -> Self {
+            const EXACT: u32 = 1 << 24;
+            let texels = u64::from(width) * u64::from(height);
+            assert!(
+                width <= EXACT && height <= EXACT && texels <= i32::MAX as u64,
+                "image of {width}x{height} texels"
+            );
+            assert!(texels <= image.len() as u64, "image slice too short");
+            assert!(!image.is_empty(), "an empty image");
+            Texels {
+                image,
+                width: I32s::splat(width as i32),
+                w: F32s::splat(width as f32),
+                h: F32s::splat(height as f32),
+            }
+        }
+
+        /// The texels at positions `(x, y)`: for each lane, its texel column and row (the
+        /// truncations of `x` and `y`, their floors inside the image), the texel's index,
+        /// whether the position lies in the image ([`in_bounds`]), and the texel's value
+        /// where it does and `mask` is set, else 0.0. Outside the image column, row and
+        /// index are meaningless.
+        ///
+        /// The indices it reads need no check of their own: a lane in the image has
+        /// `0 <= x < width`, so its column `0 <= tx <= width - 1` (both exact in `f32`, at
+        /// most 2^24), likewise its row, and its index `ty width + tx` lies in
+        /// `0..width * height`, which fits an `i32` and the slice (checked by
+        /// [`Texels::new`]).
+        ///
+        /// With 16 lanes (AVX-512) the values are one masked `vgatherdps`; with 8 they are
+        /// read lane by lane. On the AMD EPYC VM (AVX2, no AVX-512) we measure on, an 8-lane
+        /// `vgatherdps` from L1 costs about 15 ns, mask empty or not, and 8 scalar reads
+        /// into a vector about 7 ns (C probes); the pass was 2-5% faster with lane reads
+        /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
+        /// one process, both orders: dragon 0.96-0.98, nave 0.95-0.97, cathedral 0.95-0.96).
+        /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
+        /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
+        /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
+        /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
+        /// order, the nave's 1.02 and 1.015.
+        #[inline(always)]
+        pub fn read(&self, x: F32s, y: F32s, mask: F32s) -> (I32s, I32s, I32s, F32s, F32s) {
+            let zero = F32s::ZERO;
+            // `in_bounds`, on the sides made once.
+            let inside = x.simd_ge(zero) & y.simd_ge(zero) & x.simd_lt(self.w) & y.simd_lt(self.h);
+            let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
+            let texel = ty * self.width + tx;
+            let read = mask & inside;
+            #[cfg(target_feature = "avx512f")]
             // SAFETY: every lane in `read` lies in the image, so its index lies in
-            // `0..width * height` and in `image` (see above); the other lanes read index
-            // 0, which lies in `image` (not empty, asserted).
+            // `0..width * height` and in `image` (see above).
             #[allow(unsafe_code)]
-            let v = super::lanes_of(std::array::from_fn(|l| unsafe {
-                *image.get_unchecked(at[l] as usize)
-            }));
-            read.select(v, F32s::ZERO)
-        };
-        (tx, ty, texel, z, inside)
+            let z = unsafe { read_lanes(self.image, texel, read) };
+            #[cfg(not(target_feature = "avx512f"))]
+            let z = {
+                // Lanes that do not read read index 0 (no branch per lane), then give 0.0.
+                let reads: I32s = wide::bytemuck::cast(read);
+                let at = (texel & reads).to_array();
+                let image = self.image;
+                // SAFETY: every lane in `read` lies in the image, so its index lies in
+                // `0..width * height` and in `image` (see above); the other lanes read
+                // index 0, which lies in `image` (not empty, checked). Indices are not
+                // negative, so `as u32` keeps them.
+                #[allow(unsafe_code)]
+                let v = super::lanes_of(std::array::from_fn(|l| unsafe {
+                    *image.get_unchecked(at[l] as u32 as usize)
+                }));
+                read.select(v, F32s::ZERO)
+            };
+            (tx, ty, texel, z, inside)
+        }
     }
 
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0.
@@ -1445,7 +1473,7 @@ mod gather {
 
 #[cfg(test)]
 mod tests {
-    use super::gather::{gather, gather_masked, gather_texels};
+    use super::gather::{gather, gather_masked, Texels};
     use super::{BallLanes, F32s, I32s, Screen, LANES};
     use glam::Vec3;
     use ssro_core::camera::Projection;
@@ -1745,7 +1773,7 @@ mod tests {
         // Every lane but 15 reads.
         let all: u32 = (1 << LANES) - 1;
         let mask = lanes(all & !(1 << 15));
-        let (tx, ty, texel, z, inside) = gather_texels(&image, w, h, x, y, mask);
+        let (tx, ty, texel, z, inside) = Texels::new(&image, w, h).read(x, y, mask);
         let (tx, ty, texel, z) = (tx.to_array(), ty.to_array(), texel.to_array(), z.to_array());
         let inside = inside.to_bitmask();
         for l in 0..LANES {
@@ -1770,7 +1798,7 @@ mod tests {
         // With 8 lanes the lanes that read nothing read index 0, which an empty slice
         // does not have; every build refuses it alike.
         let zero = F32s::ZERO;
-        gather_texels(&[], 0, 5, zero, zero, lanes(1));
+        Texels::new(&[], 0, 5).read(zero, zero, lanes(1));
     }
 
     #[test]
@@ -1778,6 +1806,6 @@ mod tests {
     fn texel_reads_check_the_image_size() {
         let image = [1.0f32; 34];
         let zero = F32s::ZERO;
-        gather_texels(&image, 7, 5, zero, zero, lanes(1));
+        Texels::new(&image, 7, 5).read(zero, zero, lanes(1));
     }
 }
