@@ -57,6 +57,16 @@
 //! bottom, so that what a band reads is still in L2 for the band below, 0.97 to 1.13
 //! (below 1 only once: the nave in stripes of 128).
 //!
+//! Where the instructions go (callgrind, 8 lanes, the cathedral at step 4, one pass of
+//! about 800M instructions, 2026-12-17): about 110 a group step on its common path (of
+//! which some 25 read the eight depths and 30 are the `Screen`) over 3.05M steps, 40%;
+//! about 130 an empty-space test over 1.24M tests, 20%, with their set-up and the ball
+//! some 10% more; about 740 a group's set-up and start, 15%. On the dragon (step 12,
+//! fewer samples a pixel) the set-ups and per-block work are 40%. At the pass times of
+//! that day (70 to 110 ms) that is 1.3 to 2 instructions a cycle. The VM has no hardware
+//! counters; `perf` sampling by time put 14% of the cathedral's pass on the instruction
+//! after the tiles' gather, but tiles in half the bytes were no faster (`hiz`).
+//!
 //! The ratios quoted in this module's docs were mostly measured with both variants in
 //! one function behind a runtime switch, which changes how both compile; one such
 //! result was reversed when the variants were built as separate instances (a
@@ -922,7 +932,12 @@ impl<'a> SkipWindow<'a> {
     /// per-rep ratios, both orders): some 110 cycles a test with its reads cached, and the
     /// tests a fifth to a quarter of those passes. Its `min` and `max` without their NaN
     /// checks (`fast_min`, `fast_max`: the same values for the finite boxes of the lanes
-    /// that read) gave 0.98-1.02, within noise.
+    /// that read) gave 0.98-1.02, within noise. Group constants made once in
+    /// [`SkipWindow::new`] (the counts as floats, the tiles' length for the gather's
+    /// check) and the box's corners chosen by the signs of `d` rather than by `min` and
+    /// `max` were 1-2% slower (median per-rep ratios, both orders) and took 3% more
+    /// instructions in all under callgrind: the loop compiled differently beyond the
+    /// lines changed.
     #[inline]
     fn test(
         &self,
