@@ -647,6 +647,9 @@ fn march_group<T: Tally>(
         if live.to_bitmask() == 0 {
             break;
         }
+        // Reading ahead at the last step as well (no test of `i + 1 < ends`, the read
+        // unused) gave ratios 0.97-1.00, within noise, and would count reads that no
+        // sample uses.
         if i + 1 < ends {
             // Lanes past their last sample by then read too: the loop's head drops them.
             let f = fetch(i + 1, live);
@@ -1386,7 +1389,9 @@ mod gather {
         /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
         /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
         /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
-        /// order, the nave's 1.02 and 1.015.
+        /// order, the nave's 1.02 and 1.015. The eight indices stored and loaded back one
+        /// by one (forced through memory with `black_box`) instead of extracted from the
+        /// register were 1.01-1.05 times as slow (both orders, 2026-12-17).
         #[inline(always)]
         pub fn read(&self, x: F32s, y: F32s, mask: F32s) -> (I32s, I32s, I32s, F32s, F32s) {
             let zero = F32s::ZERO;
