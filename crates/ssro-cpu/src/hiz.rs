@@ -13,11 +13,11 @@
 //!
 //! The tiles are `f32`. A copy in 16 bits (each value's upper half, which rounds a
 //! positive depth down, so the bound holds), half the 2.5 MB that the nave and cathedral
-//! read at step 4 and gathered as 32-bit words at a 2-byte scale, took 2-4% more group
-//! steps for its coarser depths and was no faster: median per-rep ratios, both orders,
-//! nave 1.00, dragon 1.02-1.03, cathedral 1.00-1.03 (2026-12-17). Runs of up to 3 x 3
-//! tiles of twice the size (9 planes instead of 25, 184 KB) took 14-17% more group steps,
-//! and alternated builds were within their noise.
+//! read at step 4 and gathered as 32-bit words at a 2-byte scale, took 1.6-3.8% more
+//! group steps for its coarser depths and was no faster: median per-rep ratios, both
+//! orders, nave 1.00, dragon 1.02-1.03, cathedral 1.00-1.03 (2026-12-17). Runs of up to
+//! 3 x 3 tiles (`SKIP_TILE_SPAN` 3; at step 4, tiles of 16 px, 9 planes instead of 25,
+//! 184 KB) took 14-17% more group steps, and alternated builds were within their noise.
 //!
 //! Only the nearest depth is kept. Farthest-depth tiles beside them (same sizes and
 //! layout, read only where the plane and ball tests both fail) let a window be skipped

@@ -61,7 +61,7 @@
 //! about 800M instructions, 2026-12-17): about 110 a group step on its common path (of
 //! which some 25 read the eight depths and 30 are the `Screen`) over 3.05M steps, 40%;
 //! about 130 an empty-space test over 1.24M tests, 20%, with their set-up and the ball
-//! some 10% more; about 740 a group's set-up and start, 15%. On the dragon (step 12,
+//! some 8% more; about 740 a group's set-up and start, 15%. On the dragon (step 12,
 //! fewer samples a pixel) the set-ups and per-block work are 40%. At the pass times of
 //! that day (70 to 110 ms) that is 1.3 to 2 instructions a cycle. The VM has no hardware
 //! counters; `perf` sampling by time put 14% of the cathedral's pass on the instruction
