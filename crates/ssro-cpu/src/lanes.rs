@@ -177,7 +177,8 @@ fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants
 /// step but was mixed on the EPYC VM: dragon 1.03, nave 0.985, cathedral 0.97.
 #[inline(always)]
 fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
-    gather::in_bounds(tx, ty, c.width, c.height)
+    let side = |n: u32| F32s::splat(n as f32);
+    gather::in_bounds(tx, ty, side(c.width), side(c.height))
 }
 
 /// The pixel rays `(u tx, v ty)` of texel columns `x` and rows `y`, operation for
@@ -1325,15 +1326,12 @@ mod gather {
         }
     }
 
-    /// Lanes whose positions `(x, y)` lie in a `width x height` image: `0 <= x < width`
-    /// and `0 <= y < height` (a NaN does not).
+    /// Lanes whose positions `(x, y)` lie in an image `width` by `height` (both given
+    /// on every lane): `0 <= x < width` and `0 <= y < height` (a NaN does not).
     #[inline(always)]
-    pub fn in_bounds(x: F32s, y: F32s, width: u32, height: u32) -> F32s {
+    pub fn in_bounds(x: F32s, y: F32s, width: F32s, height: F32s) -> F32s {
         let zero = F32s::ZERO;
-        x.simd_ge(zero)
-            & y.simd_ge(zero)
-            & x.simd_lt(F32s::splat(width as f32))
-            & y.simd_lt(F32s::splat(height as f32))
+        x.simd_ge(zero) & y.simd_ge(zero) & x.simd_lt(width) & y.simd_lt(height)
     }
 
     /// A `width x height` image stored row by row, checked once so that its reads
@@ -1394,9 +1392,7 @@ mod gather {
         /// register were 1.01-1.05 times as slow (both orders, 2026-12-17).
         #[inline(always)]
         pub fn read(&self, x: F32s, y: F32s, mask: F32s) -> (I32s, I32s, I32s, F32s, F32s) {
-            let zero = F32s::ZERO;
-            // `in_bounds`, on the sides made once.
-            let inside = x.simd_ge(zero) & y.simd_ge(zero) & x.simd_lt(self.w) & y.simd_lt(self.h);
+            let inside = in_bounds(x, y, self.w, self.h);
             let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
             let texel = ty * self.width + tx;
             let read = mask & inside;
