@@ -35,19 +35,16 @@ fn main() -> Result<()> {
         Some(n) => n.parse().context("the number of timed passes")?,
         None => 9,
     };
-    let names: Vec<String> = if which == "all" {
+    let cases = if which == "all" {
         ssro_conformance::cases::cases()
-            .into_iter()
-            .map(|c| c.name.to_string())
-            .collect()
     } else {
-        vec![which]
+        vec![ssro_conformance::cases::case(&which)
+            .with_context(|| format!("no case named {which}"))?]
     };
     let target =
         std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| "target".into(), PathBuf::from);
-    for name in names {
-        let case = ssro_conformance::cases::case(&name)
-            .with_context(|| format!("no case named {name}"))?;
+    for case in cases {
+        let name = case.name;
         let p = case.prepare(SIZE.0, SIZE.1)?;
         let dir = target
             .join("profile")
@@ -58,9 +55,17 @@ fn main() -> Result<()> {
         } else {
             let bvh = SceneBvh::build(&p.scene)?;
             let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
+            // Each file whole or not at all, the depth last: it is what says the
+            // G-buffer is kept.
             std::fs::create_dir_all(&dir)?;
-            g.write_depth_exr(&depth)?;
-            g.write_normal_exr(&normal)?;
+            let (d, n) = (
+                dir.join("depth.partial.exr"),
+                dir.join("normal.partial.exr"),
+            );
+            g.write_normal_exr(&n)?;
+            g.write_depth_exr(&d)?;
+            std::fs::rename(&n, &normal)?;
+            std::fs::rename(&d, &depth)?;
             g
         };
         let k = SsroConstants::new(&p.params, &p.camera.projection())?;

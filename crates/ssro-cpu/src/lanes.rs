@@ -58,7 +58,8 @@
 //! (below 1 only once: the nave in stripes of 128).
 //!
 //! Where the instructions go (callgrind, 8 lanes, the cathedral at step 4, one pass of
-//! about 800M instructions, 2026-12-17): about 110 a group step on its common path (of
+//! about 800M instructions, 2026-12-17: 809M before `Texels` and the counted test step,
+//! 747M after): about 110 a group step on its common path (of
 //! which some 25 read the eight depths and 30 are the `Screen`) over 3.05M steps, 40%;
 //! about 130 an empty-space test over 1.24M tests, 20%, with their set-up and the ball
 //! some 8% more; about 740 a group's set-up and start, 15%. On the dragon (step 12,
