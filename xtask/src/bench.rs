@@ -447,6 +447,14 @@ fn row(
     })
 }
 
+/// How the CPU pass reads a step's depths on this CPU, in words.
+fn depth_reads() -> &'static str {
+    match ssro_cpu::lanes::DepthReads::for_this_cpu() {
+        ssro_cpu::lanes::DepthReads::Gather => "by one gather",
+        ssro_cpu::lanes::DepthReads::Lanes => "lane by lane",
+    }
+}
+
 /// The SIMD level this binary was compiled for (what the CPU pass's lanes run on).
 fn build_target() -> &'static str {
     if cfg!(target_feature = "avx512f") {
@@ -753,12 +761,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}.\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,
         ssro_cpu::lanes::LANES,
         build_target(),
+        depth_reads(),
     );
     println!("{table}");
 
@@ -909,6 +918,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "reps": reps,
         "build_target": build_target(),
         "cpu_lanes": ssro_cpu::lanes::LANES,
+        "cpu_depth_reads": format!("{:?}", ssro_cpu::lanes::DepthReads::for_this_cpu()),
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),

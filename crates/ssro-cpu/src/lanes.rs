@@ -37,16 +37,17 @@
 //! go to the scalar march.
 //!
 //! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's
-//! depths (`Texels::read`) are one masked `vgatherdps` with 16 lanes, and with 8 lanes
-//! eight reads without bounds checks (faster on the AMD VM we measure on, whose gather is
-//! slow). Each lies in the image by construction (a position inside the image has a
-//! texel inside it), and lanes that do not march or whose sample is outside the image
-//! give 0.0. The empty-space tests' tile minima are one masked gather, AVX-512 or AVX2
-//! (indexed reads without AVX2), every index checked against the slice
-//! (`gather_masked`). The set-up's own reads (a block's depths, pixel rays and normals)
-//! are rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count is fixed
-//! when the crate is compiled, by `target_feature = "avx512f"`: the workspace builds for
-//! the CPU that builds it (`.cargo/config.toml`).
+//! depths (`Texels::read`) are one masked `vgatherdps` or [`LANES`] reads without bounds
+//! checks, as [`DepthReads`] says: the march is compiled once for each, and the pass
+//! chooses one per CPU (lane reads on AMD's, whose gathers are slow). Each lies in the
+//! image by construction (a position inside the image has a texel inside it), and lanes
+//! that do not march or whose sample is outside the image give 0.0. The empty-space
+//! tests' tile minima are one masked gather, AVX-512 or AVX2 (indexed reads without
+//! AVX2), every index checked against the slice (`gather_masked`). The set-up's own
+//! reads (a block's depths, pixel rays and normals) are rows of [`BLOCK_W`] values, not
+//! gathers (`block_values`). The lane count is fixed when the crate is compiled, by
+//! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
+//! (`.cargo/config.toml`).
 //!
 //! What the depth reads cost: with every read sent to the image's first 4096 texels
 //! (always cached; the marches then take other steps), a group step cost 28-30% less on
@@ -115,6 +116,43 @@ pub const LANES: usize = 16;
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
+/// How the march reads a step's depths: the same values either way, at different costs
+/// on different CPUs. [`DepthReads::for_this_cpu`] (the default) chooses by what was
+/// measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DepthReads {
+    /// One masked `vgatherdps` (AVX-512 or AVX2; indexed reads without them).
+    Gather,
+    /// Lane by lane, the values put into the vector in registers.
+    Lanes,
+}
+
+impl DepthReads {
+    /// [`DepthReads::Gather`] with 16 lanes on a CPU not made by AMD, else
+    /// [`DepthReads::Lanes`]. As median per-rep ratios of lane reads to the gather
+    /// (const-generic instances alternated in one process): on the AMD EPYC VM with
+    /// AVX-512 (16 lanes, 2026-12-21), six runs of 15 to 21 reps in both orders gave nave
+    /// 0.85-0.97, dragon 0.88-1.04, cathedral 0.87-0.96 (medians of the six 0.87, 0.93,
+    /// 0.89); on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
+    /// ([`gather::Texels::read`]); on the Xeon VM with AVX-512 the gather was 7-13%
+    /// faster (lane reads then went through memory, not registers; not measured since).
+    /// Intel CPUs with AVX2 only keep lane reads, unmeasured either way.
+    pub fn for_this_cpu() -> Self {
+        if LANES == 16 && !gather::made_by_amd() {
+            DepthReads::Gather
+        } else {
+            DepthReads::Lanes
+        }
+    }
+}
+
+impl Default for DepthReads {
+    /// [`DepthReads::for_this_cpu`].
+    fn default() -> Self {
+        Self::for_this_cpu()
+    }
+}
+
 /// Consecutive samples of each lane that one empty-space test covers (`SkipWindow`,
 /// [`ssro::SKIP_WINDOW`]).
 pub const WINDOW: u32 = ssro::SKIP_WINDOW;
@@ -128,12 +166,22 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 /// 5-9% and 2% slower (median per-rep ratios, both orders).
 pub const LONG_WINDOW: u32 = 2 * WINDOW;
 
-/// [`LANES`] values made one by one, as one vector. With AVX (eight lanes) they are
-/// inserted in registers: when this was written, going through memory (`F32s::new` of an
-/// array) stalled on store forwarding, the hottest instruction of the 8-lane pass in a
-/// profile (not measured again since).
+/// [`LANES`] values made one by one, as one vector. With AVX they are inserted in
+/// registers (with AVX-512 two halves of eight, then joined): when this was written,
+/// going through memory (`F32s::new` of an array) stalled on store forwarding, the
+/// hottest instruction of the 8-lane pass in a profile (not measured again since).
 #[inline(always)]
 fn lanes_of(v: [f32; LANES]) -> F32s {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+    {
+        use safe_arch::{cast_m256d_to_m512d, insert_m256d_to_m512d, m256d, set_m256};
+        let lo = set_m256(v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0]);
+        let hi = set_m256(v[15], v[14], v[13], v[12], v[11], v[10], v[9], v[8]);
+        // As doubles only to join the halves (`vinsertf64x4` needs no AVX-512DQ).
+        let lo = cast_m256d_to_m512d(wide::bytemuck::cast::<_, m256d>(lo));
+        let both = insert_m256d_to_m512d::<1>(lo, wide::bytemuck::cast(hi));
+        wide::bytemuck::cast(both)
+    }
     #[cfg(all(
         target_arch = "x86_64",
         target_feature = "avx",
@@ -144,11 +192,7 @@ fn lanes_of(v: [f32; LANES]) -> F32s {
             v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0],
         ))
     }
-    #[cfg(not(all(
-        target_arch = "x86_64",
-        target_feature = "avx",
-        not(target_feature = "avx512f")
-    )))]
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
     {
         F32s::new(v)
     }
@@ -230,7 +274,8 @@ pub const SETUP_BATCH: usize = 8;
 /// march, so that the chains of divisions and square roots of several blocks, which do
 /// not depend on each other, run at once.
 /// What the marches read is added to `tally`: [`MarchWork`] counts it, `()` ignores it
-/// (the same code as without counting).
+/// (the same code as without counting). A step's depths are read by one gather with
+/// `GATHER`, else lane by lane ([`DepthReads`]): the same values either way.
 ///
 /// Returns whether every pixel of the band passed [`GBuffer::pixel_is_valid`], checked on
 /// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own, when
@@ -239,7 +284,7 @@ pub const SETUP_BATCH: usize = 8;
 /// says what is wrong.
 #[must_use = "a band whose pixels failed the check holds no verdicts"]
 #[allow(clippy::too_many_arguments)]
-pub fn visibility_band<T: Tally>(
+pub fn visibility_band<T: Tally, const GATHER: bool>(
     y0: u32,
     layers: DepthLayers,
     normals: &[Vec3],
@@ -329,7 +374,7 @@ pub fn visibility_band<T: Tally>(
                 }
                 Block::March => {
                     valid &= starts.valid;
-                    march_group(starts, hiz, layers, c, &lines, rays, tally)
+                    march_group::<T, GATHER>(starts, hiz, layers, c, &lines, rays, tally)
                 }
             };
             if bw == BLOCK_W && whole {
@@ -519,7 +564,7 @@ impl Starts {
 /// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
 #[inline]
 #[allow(clippy::too_many_arguments)]
-fn march_group<T: Tally>(
+fn march_group<T: Tally, const GATHER: bool>(
     st: &Starts,
     hiz: Option<SkipTiles>,
     layers: DepthLayers,
@@ -580,7 +625,7 @@ fn march_group<T: Tally>(
         // not negative, so truncation is its floor: the texel the scalar march reads.
         // Outside, column, row and index are meaningless and never read or tested.
         let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
-        let (tx, ty, texel, z, inside) = texels.read(x, y, mask);
+        let (tx, ty, texel, z, inside) = texels.read::<GATHER>(x, y, mask);
         Fetched {
             tx,
             ty,
@@ -1327,6 +1372,24 @@ mod gather {
         }
     }
 
+    /// Whether the CPU says it was made by AMD (`cpuid` leaf 0: "AuthenticAMD"), whose
+    /// gathers are slow against lane reads ([`super::DepthReads`]). `false` off x86_64.
+    pub fn made_by_amd() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: every x86_64 CPU has `cpuid`, and leaf 0 (the vendor) always
+            // exists. (Safe to call in newer Rust, hence `unused_unsafe`.)
+            #[allow(unsafe_code, unused_unsafe)]
+            let r = unsafe { std::arch::x86_64::__cpuid(0) };
+            let vendor = [r.ebx, r.edx, r.ecx].map(u32::to_le_bytes);
+            vendor.concat() == b"AuthenticAMD"
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
     /// Lanes whose positions `(x, y)` lie in an image `width` by `height` (both given
     /// on every lane): `0 <= x < width` and `0 <= y < height` (a NaN does not).
     #[inline(always)]
@@ -1378,8 +1441,9 @@ mod gather {
         /// `0..width * height`, which fits an `i32` and the slice (checked by
         /// [`Texels::new`]).
         ///
-        /// With 16 lanes (AVX-512) the values are one masked `vgatherdps`; with 8 they are
-        /// read lane by lane. On the AMD EPYC VM (AVX2, no AVX-512) we measure on, an 8-lane
+        /// With `GATHER` the values are one masked `vgatherdps` (AVX-512 or AVX2), else
+        /// they are read lane by lane ([`super::DepthReads`]). On the AMD EPYC VM (AVX2, no
+        /// AVX-512) we measured on before 2026-12-21, an 8-lane
         /// `vgatherdps` from L1 costs about 15 ns, mask empty or not, and 8 scalar reads
         /// into a vector about 7 ns (C probes); the pass was 2-5% faster with lane reads
         /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
@@ -1392,18 +1456,24 @@ mod gather {
         /// by one (forced through memory with `black_box`) instead of extracted from the
         /// register were 1.01-1.05 times as slow (both orders, 2026-12-17).
         #[inline(always)]
-        pub fn read(&self, x: F32s, y: F32s, mask: F32s) -> (I32s, I32s, I32s, F32s, F32s) {
+        pub fn read<const GATHER: bool>(
+            &self,
+            x: F32s,
+            y: F32s,
+            mask: F32s,
+        ) -> (I32s, I32s, I32s, F32s, F32s) {
             let inside = in_bounds(x, y, self.w, self.h);
             let (tx, ty) = (x.fast_trunc_int(), y.fast_trunc_int());
             let texel = ty * self.width + tx;
             let read = mask & inside;
-            #[cfg(target_feature = "avx512f")]
-            // SAFETY: every lane in `read` lies in the image, so its index lies in
-            // `0..width * height` and in `image` (see above).
-            #[allow(unsafe_code)]
-            let z = unsafe { read_lanes(self.image, texel, read) };
-            #[cfg(not(target_feature = "avx512f"))]
-            let z = {
+            let z = if GATHER {
+                // SAFETY: every lane in `read` lies in the image, so its index lies in
+                // `0..width * height` and in `image` (see above).
+                #[allow(unsafe_code)]
+                unsafe {
+                    read_lanes(self.image, texel, read)
+                }
+            } else {
                 // Lanes that do not read read index 0 (no branch per lane), then give 0.0.
                 let reads: I32s = wide::bytemuck::cast(read);
                 let at = (texel & reads).to_array();
@@ -1491,7 +1561,7 @@ mod gather {
 #[cfg(test)]
 mod tests {
     use super::gather::{gather, gather_masked, Texels};
-    use super::{BallLanes, F32s, I32s, Screen, LANES};
+    use super::{gather, BallLanes, DepthReads, F32s, I32s, Screen, LANES};
     use glam::Vec3;
     use ssro_core::camera::Projection;
     use ssro_core::ssro::{self, reconstruct_with, RayTable};
@@ -1790,7 +1860,25 @@ mod tests {
         // Every lane but 15 reads.
         let all: u32 = (1 << LANES) - 1;
         let mask = lanes(all & !(1 << 15));
-        let (tx, ty, texel, z, inside) = Texels::new(&image, w, h).read(x, y, mask);
+        let texels = Texels::new(&image, w, h);
+        // Both ways of reading a step's depths (`DepthReads`).
+        for (tx, ty, texel, z, inside) in [
+            texels.read::<true>(x, y, mask),
+            texels.read::<false>(x, y, mask),
+        ] {
+            check_texel_reads(&image, w, h, &pos, (tx, ty, texel, z, inside));
+        }
+    }
+
+    /// What `Texels::read` gave for the positions `pos` (lane `l` at `pos[l % 16]`), every
+    /// lane but 15 reading, checked against indexing.
+    fn check_texel_reads(
+        image: &[f32],
+        w: u32,
+        h: u32,
+        pos: &[(f32, f32); 16],
+        (tx, ty, texel, z, inside): (I32s, I32s, I32s, F32s, F32s),
+    ) {
         let (tx, ty, texel, z) = (tx.to_array(), ty.to_array(), texel.to_array(), z.to_array());
         let inside = inside.to_bitmask();
         for l in 0..LANES {
@@ -1810,12 +1898,31 @@ mod tests {
     }
 
     #[test]
+    fn depth_reads_follow_the_vendor_and_the_lanes() {
+        // What `for_this_cpu` must give, from what std says of this CPU (the vendor
+        // string read another way: AMD's CPUs are the ones with SSE4a).
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            gather::made_by_amd(),
+            std::arch::is_x86_feature_detected!("sse4a"),
+            "vendor string and SSE4a disagree (a Hygon CPU has SSE4a and another name)"
+        );
+        let want = if LANES == 16 && !gather::made_by_amd() {
+            DepthReads::Gather
+        } else {
+            DepthReads::Lanes
+        };
+        assert_eq!(DepthReads::for_this_cpu(), want);
+        assert_eq!(DepthReads::default(), want);
+    }
+
+    #[test]
     #[should_panic(expected = "an empty image")]
     fn texel_reads_refuse_an_empty_image() {
         // With 8 lanes the lanes that read nothing read index 0, which an empty slice
         // does not have; every build refuses it alike.
         let zero = F32s::ZERO;
-        Texels::new(&[], 0, 5).read(zero, zero, lanes(1));
+        Texels::new(&[], 0, 5).read::<false>(zero, zero, lanes(1));
     }
 
     #[test]
@@ -1823,6 +1930,6 @@ mod tests {
     fn texel_reads_check_the_image_size() {
         let image = [1.0f32; 34];
         let zero = F32s::ZERO;
-        Texels::new(&image, 7, 5).read(zero, zero, lanes(1));
+        Texels::new(&image, 7, 5).read::<true>(zero, zero, lanes(1));
     }
 }

@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_band, SkipTiles, Tally, LONG_WINDOW};
+use crate::lanes::{visibility_band, DepthReads, SkipTiles, Tally, LONG_WINDOW};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -108,6 +108,9 @@ pub struct CpuSsro {
     hiz_long: MinDepthTiles,
     /// Skip empty space with the tiles (on by default; off measures the plain march).
     pub skip_empty: bool,
+    /// How the march reads its depths (the same results either way; by default the
+    /// faster on this CPU as measured, [`DepthReads::for_this_cpu`]).
+    pub depth_reads: DepthReads,
 }
 
 impl CpuSsro {
@@ -188,8 +191,17 @@ impl CpuSsro {
             .map(|(k, rows)| {
                 let mut t = T::default();
                 let y0 = (k * band) as u32;
-                let valid =
-                    visibility_band(y0, layers, &g.normal, constants, rays, hiz, rows, &mut t);
+                let n = &g.normal;
+                // One instance of the band's code for each way of reading (a choice per
+                // step inside one would change how the march compiles).
+                let valid = match self.depth_reads {
+                    DepthReads::Gather => visibility_band::<T, true>(
+                        y0, layers, n, constants, rays, hiz, rows, &mut t,
+                    ),
+                    DepthReads::Lanes => visibility_band::<T, false>(
+                        y0, layers, n, constants, rays, hiz, rows, &mut t,
+                    ),
+                };
                 // The band checked its pixels as it read them; the message comes from
                 // the G-buffer's own check.
                 if !valid {

@@ -11,7 +11,7 @@ use ssro_core::ssro::{
 };
 use ssro_core::{EdgePolicy, GBuffer, SsroConstants, SsroParams};
 use ssro_cpu::hiz::{MinDepthTiles, SPAN};
-use ssro_cpu::lanes::{BAND, BLOCK_W, LANES, LONG_WINDOW};
+use ssro_cpu::lanes::{DepthReads, BAND, BLOCK_W, LANES, LONG_WINDOW};
 use ssro_cpu::{render_gbuffer_layers, CpuSsro, SceneBvh};
 
 /// The core's scalar march over every pixel: the definition.
@@ -127,9 +127,12 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
         for (what, params) in variants(b.radius) {
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
             let expected = scalar(&g, &c);
-            for skip in [true, false] {
+            // Each way of reading the depths, whichever this CPU would choose.
+            let ways = [DepthReads::Gather, DepthReads::Lanes];
+            for (skip, reads) in [true, false].into_iter().flat_map(|s| ways.map(|r| (s, r))) {
                 let mut pass = CpuSsro::new();
                 pass.skip_empty = skip;
+                pass.depth_reads = reads;
                 let mut out = VisibilityMap::default();
                 pass.run(&g, &c, &mut out).unwrap();
                 let differ = out
@@ -140,7 +143,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
                     .count();
                 assert_eq!(
                     differ, 0,
-                    "{name}, {what}, skip {skip}: {differ} pixels differ from the scalar march"
+                    "{name}, {what}, skip {skip}, {reads:?}: {differ} pixels differ from the scalar march"
                 );
                 checked += 1;
             }
@@ -151,7 +154,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
             );
         }
     }
-    assert_eq!(checked, 3 * 10 * 2);
+    assert_eq!(checked, 3 * 10 * 2 * 2);
     assert!(background > 0, "no group of background pixels");
 }
 
