@@ -1356,8 +1356,9 @@ mod gather {
     /// panics if one of those indices is out of bounds, as indexing does. The other
     /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
     /// `vgatherdps` after checking the indices at once. For the tiles of the empty-space
-    /// tests, 8 lane reads as in `Texels::read` instead were within noise on the EPYC VM
-    /// (ratios 0.95-1.01, both orders).
+    /// tests, lane reads as in `Texels::read` instead were within noise on the EPYC VMs:
+    /// with AVX2, ratios 0.95-1.01 (both orders); with AVX-512 and the depths read lane
+    /// by lane, 0.99-1.02 (four runs of 21 reps, both orders, 2026-12-21).
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
