@@ -988,6 +988,13 @@ impl<'a> SkipWindow<'a> {
     /// `max` were 1-2% slower (median per-rep ratios, both orders) and took 3% more
     /// instructions in all under callgrind: the loop compiled differently beyond the
     /// lines changed.
+    ///
+    /// The test depends on nothing the steps change, so its tiles can be read ahead. On
+    /// the AVX-512 EPYC VM (2026-12-21), where `perf` puts 16-19% of the pass's samples
+    /// on the instruction after this gather: the reads of each test that follows a
+    /// failed one made at the step before it gave ratios 0.98-1.01 (two runs of 21 reps,
+    /// both orders), within noise; the usual window's reads made beside the long one's
+    /// after a pass (wasted where the long one passes) were 5-15% slower.
     #[inline]
     fn test(
         &self,
