@@ -102,6 +102,9 @@ use crate::hiz::{MinDepthTiles, SPAN};
 /// this project's AVX-512 machine the 16-lane build (blocks of 4 x 4) beat the 8-lane one
 /// for x86-64-v3 (4 x 2): best minimum of 5 alternated runs, nave 38.8 vs 55.2 ms,
 /// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2 (before the long windows).
+/// On the AMD EPYC VM with AVX-512 (2026-12-21), against the x86-64-v3 build (8 lanes),
+/// three alternated runs of each, medians of 11 passes: nave 50-54 against 57-71 ms,
+/// dragon 19-20 against 25-27, cathedral 59-72 against 90-99.
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
@@ -1462,7 +1465,11 @@ mod gather {
         /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
         /// order, the nave's 1.02 and 1.015. The eight indices stored and loaded back one
         /// by one (forced through memory with `black_box`) instead of extracted from the
-        /// register were 1.01-1.05 times as slow (both orders, 2026-12-17).
+        /// register were 1.01-1.05 times as slow (both orders, 2026-12-17); with 16 lanes on
+        /// the AVX-512 EPYC VM, 0.92-1.09, mostly above 1 (four runs of 21 reps, both
+        /// orders, 2026-12-21). Not tried: a row of a 4 x 4 block read as one 4-wide load
+        /// where its texels are consecutive, which is so in every row of 59%, 54% and 50%
+        /// of the lane-read steps of the nave, dragon and cathedral (counted 2026-12-21).
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,
