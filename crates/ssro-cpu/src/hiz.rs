@@ -19,10 +19,10 @@
 //! 3 x 3 tiles (`SKIP_TILE_SPAN` 3; at step 4, tiles of 16 px, 9 planes instead of 25,
 //! 184 KB) took 14-17% more group steps, and alternated builds were within their noise.
 //! Again on the AVX-512 EPYC VM (2026-12-21; 1 MB of L2 a core, which the 2.5 MB of
-//! tiles of span 5 at step 4 exceed): spans of 3 and of 4 (tiles of 16 px at step 4 either way,
-//! 184 KB and 328 KB) took 13-16% more group steps on the nave and cathedral and were no
-//! faster in three alternated runs of each build (medians of 11 passes, on a machine
-//! then so loaded that single medians varied up to twofold).
+//! tiles of span 5 at step 4 exceed): spans of 3 and of 4 (tiles of 16 px at step 4
+//! either way, 184 KB and 328 KB) took 13-16% more group steps on the nave and cathedral
+//! and were no faster in three alternated runs of each build (medians of 11 passes, on a
+//! machine then so loaded that single medians varied up to twofold).
 //!
 //! Only the nearest depth is kept. Farthest-depth tiles beside them (same sizes and
 //! layout, read only where the plane and ball tests both fail) let a window be skipped
