@@ -550,11 +550,12 @@ impl Starts {
 /// of 25 alternated runs: a small gain on this noisy machine). With 8 lanes on the EPYC
 /// VM, as median per-rep ratios of const-generic instances: reading at the step itself
 /// was 5-8% slower, two steps ahead 9-14% slower, and prefetching the texels of 2 to 5
-/// steps ahead 17-19% slower on the dragon. With 16 lanes on the AVX-512 EPYC VM (2026-12-21), where `perf`
-/// puts much of the pass's time on the lane reads' index extractions (the loads' misses, as
-/// we read it), prefetching only the texel of each block row's first lane (4 prefetches a
-/// step) 2, 3, 4 or 6 steps ahead was slower: 1.04-1.15 on the nave and dragon, 0.97-1.10
-/// on the cathedral (three runs of 21 reps, both orders for 4 steps).
+/// steps ahead 17-19% slower on the dragon. With 16 lanes on the AVX-512 EPYC VM
+/// (2026-12-21), where `perf` puts much of the pass's time on the lane reads' index
+/// extractions (the loads' misses, as we read it), prefetching only the texel of each
+/// block row's first lane (4 prefetches a step) 2, 3, 4 or 6 steps ahead was slower:
+/// 1.04-1.15 on the nave and dragon, 0.97-1.10 on the cathedral (three runs of 21 reps,
+/// both orders for 4 steps).
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
