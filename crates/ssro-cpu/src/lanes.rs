@@ -138,7 +138,8 @@ impl DepthReads {
     /// 0.85-0.97, dragon 0.88-1.04, cathedral 0.87-0.96 (medians of the six 0.87, 0.93,
     /// 0.89); on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
     /// ([`gather::Texels::read`]); on the Xeon VM with AVX-512 the gather was 7-13%
-    /// faster (lane reads then went through memory, not registers; not measured since).
+    /// faster (before 2026-12-21 `lanes_of` made 16 lanes through memory, not in
+    /// registers; not measured since).
     /// Intel CPUs with AVX2 only keep lane reads, unmeasured either way.
     pub fn for_this_cpu() -> Self {
         if LANES == 16 && !gather::made_by_amd() {
@@ -1000,7 +1001,7 @@ impl<'a> SkipWindow<'a> {
     /// The test depends on nothing the steps change, so its tiles can be read ahead. On
     /// the AVX-512 EPYC VM (2026-12-21), where `perf` puts 16-19% of the pass's samples
     /// on the instruction after this gather: the reads of each test that follows a
-    /// failed one made at the step before it gave ratios 0.98-1.01 (two runs of 21 reps,
+    /// failed one made at the step before it gave ratios 0.98-1.02 (four runs of 21 reps,
     /// both orders), within noise; the usual window's reads made beside the long one's
     /// after a pass (wasted where the long one passes) were 5-15% slower.
     #[inline]
@@ -1882,11 +1883,11 @@ mod tests {
         let mask = lanes(all & !(1 << 15));
         let texels = Texels::new(&image, w, h);
         // Both ways of reading a step's depths (`DepthReads`).
-        for (tx, ty, texel, z, inside) in [
+        for got in [
             texels.read::<true>(x, y, mask),
             texels.read::<false>(x, y, mask),
         ] {
-            check_texel_reads(&image, w, h, &pos, (tx, ty, texel, z, inside));
+            check_texel_reads(&image, w, h, &pos, got);
         }
     }
 
@@ -1939,8 +1940,8 @@ mod tests {
     #[test]
     #[should_panic(expected = "an empty image")]
     fn texel_reads_refuse_an_empty_image() {
-        // With 8 lanes the lanes that read nothing read index 0, which an empty slice
-        // does not have; every build refuses it alike.
+        // Lane reads (`DepthReads::Lanes`) read index 0 for the lanes that read nothing,
+        // which an empty slice does not have; both ways refuse it alike.
         let zero = F32s::ZERO;
         Texels::new(&[], 0, 5).read::<false>(zero, zero, lanes(1));
     }
