@@ -24,6 +24,12 @@
 //! and were no faster in three alternated runs of each build (medians of 11 passes, on a
 //! machine then so loaded that single medians varied up to twofold).
 //!
+//! A test's lanes read few cache lines of the tiles: counted on the nave, dragon and
+//! cathedral (2026-12-21), 2.26, 2.20 and 2.79 distinct lines a test on average, one
+//! line in 53%, 49% and 42% of the tests. With the `SPAN * SPAN` values of each tile
+//! stored together instead of plane by plane it would be 1.95, 1.95 and 2.35 (counted
+//! only, not built).
+//!
 //! Only the nearest depth is kept. Farthest-depth tiles beside them (same sizes and
 //! layout, read only where the plane and ball tests both fail) let a window be skipped
 //! where every texel is nearer than the ball (`z < z_P - radius`: the march passes behind

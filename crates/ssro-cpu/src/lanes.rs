@@ -137,7 +137,7 @@ impl DepthReads {
     /// AVX-512 (16 lanes, 2026-12-21), six runs of 15 to 21 reps in both orders gave nave
     /// 0.85-0.97, dragon 0.88-1.04, cathedral 0.87-0.96 (medians of the six 0.87, 0.93,
     /// 0.89); on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
-    /// ([`gather::Texels::read`]); on the Xeon VM with AVX-512 the gather was 7-13%
+    /// (the docs of `gather::Texels::read`); on the Xeon VM with AVX-512 the gather was 7-13%
     /// faster (before 2026-12-21 `lanes_of` made 16 lanes through memory, not in
     /// registers; not measured since).
     /// Intel CPUs with AVX2 only keep lane reads, unmeasured either way.
@@ -571,6 +571,10 @@ impl Starts {
 /// within noise.
 /// Leaving out the test after a step whose screen let a lane through (a surface near)
 /// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
+/// Counted, not built (2026-12-21): after a test that fails, its first 4 samples alone
+/// would pass for every lane in 35%, 27% and 37% of cases (nave, dragon, cathedral) and
+/// both halves in 15-17%. A test costs about as much as a step, so testing half windows
+/// after a failure would save some 2 steps for 1.35 tests: a few percent at most.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally, const GATHER: bool>(
@@ -1003,7 +1007,12 @@ impl<'a> SkipWindow<'a> {
     /// on the instruction after this gather: the reads of each test that follows a
     /// failed one made at the step before it gave ratios 0.98-1.02 (four runs of 21 reps,
     /// both orders), within noise; the usual window's reads made beside the long one's
-    /// after a pass (wasted where the long one passes) were 5-15% slower.
+    /// after a pass (wasted where the long one passes) were 5-15% slower. One read for
+    /// the whole group instead, of the tiles over the union of the reading lanes' boxes
+    /// (the gather only where that union spans more than [`SPAN`] tiles), took 1.0-1.4%
+    /// more group steps for its looser bound and was slower: 1.04-1.06 in one order,
+    /// 1.01-1.08 in the other (2026-12-21); the time samples' hot spot then moved to
+    /// the depths' lane reads.
     #[inline]
     fn test(
         &self,
@@ -1227,7 +1236,9 @@ fn depth_ok(z: F32s) -> F32s {
 /// (`skip_empty` off, or steps too long for the tiles) they are not made. This set-up is
 /// about a sixth of the dragon's pass: 8.3 ms with every march cut off, 2.2 ms without
 /// the set-up either, of 37 ms (medians, one process). The start offsets' PCG hash done
-/// on the lanes (`u32x8`) instead of per lane gave no gain (ratios 0.99 to 1.00).
+/// on the lanes (`u32x8`) instead of per lane gave no gain (ratios 0.99 to 1.00); with
+/// 16 lanes (`u32x16`, AVX-512 EPYC VM, 2026-12-21) neither: 1.01-1.04 in one order,
+/// 0.99-1.01 in the other.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_starts<const PLANES: bool>(
@@ -1476,6 +1487,14 @@ mod gather {
         /// orders, 2026-12-21). Not tried: a row of a 4 x 4 block read as one 4-wide load
         /// where its texels are consecutive, which is so in every row of 59%, 54% and 50%
         /// of the lane-read steps of the nave, dragon and cathedral (counted 2026-12-21).
+        /// Nor one permute of two loads per pair of block rows: every reading lane of a
+        /// row within 8 texels of its first lane's (in the flat image) in 66%, 60% and
+        /// 57% of the steps, hardly more than within 4 (62%, 55%, 56%), for a row's
+        /// lanes straddle two image rows (their starts differ by the jitter); a window of
+        /// 16 x 8 texels holds all 16 lanes' texels in 86%, 77% and 79% (counted the same
+        /// day). Lanes inside the image but no longer marching that read their own
+        /// texel instead of index 0, so that the addresses do not wait on the last step's
+        /// verdicts, gave 0.97-1.01 in one order and 0.99-1.02 in the other (2026-12-21).
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,
