@@ -575,6 +575,19 @@ impl Starts {
 /// would pass for every lane in 35%, 27% and 37% of cases (nave, dragon, cathedral) and
 /// both halves in 15-17%. A test costs about as much as a step, so testing half windows
 /// after a failure would save some 2 steps for 1.35 tests: a few percent at most.
+///
+/// Where the steps are (counted 2026-12-21): the groups that march take 18.6, 9.9 and
+/// 20.7 steps on average (nave, dragon, cathedral), and the first [`WINDOW`] steps, which
+/// no test precedes, are 42%, 77% and 38% of all group steps. The first window holds
+/// the pixel's own surface, whose nearest depth, with the box's worst ray, fails the
+/// plane: only the per-sample test can pass over those samples. So the dragon (step 12,
+/// few samples past the first window) gains least from the empty-space tests.
+/// An exact single read in place of the tile gather where every reading lane reads the
+/// same run (a test's lanes read 1.85-2.23 distinct tiles on average, one in 49-59% of
+/// the tests) gave 0.99-1.00 in one order and 0.96-1.01 in the other (2026-12-21). The
+/// depth, and then also the normals, in 2 MB pages (`madvise`; 6-61 MB of
+/// `AnonHugePages` seen) against 4 KB pages, which went first alternating rep by rep:
+/// 0.92-1.02, within noise, so TLB misses are not what the march waits on.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally, const GATHER: bool>(
