@@ -573,21 +573,25 @@ impl Starts {
 /// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
 /// Counted, not built (2026-12-21): after a test that fails, its first 4 samples alone
 /// would pass for every lane in 35%, 27% and 37% of cases (nave, dragon, cathedral) and
-/// both halves in 15-17%. A test costs about as much as a step, so testing half windows
-/// after a failure would save some 2 steps for 1.35 tests: a few percent at most.
+/// both halves in 15-17%. A test costs about as much as a step, so by my estimate testing
+/// half windows after a failure would save some 2 steps for 1.35 tests: a few percent at
+/// most.
 ///
 /// Where the steps are (counted 2026-12-21): the groups that march take 18.6, 9.9 and
 /// 20.7 steps on average (nave, dragon, cathedral), and the first [`WINDOW`] steps, which
-/// no test precedes, are 42%, 77% and 38% of all group steps. The first window holds
-/// the pixel's own surface, whose nearest depth, with the box's worst ray, fails the
-/// plane: only the per-sample test can pass over those samples. So the dragon (step 12,
-/// few samples past the first window) gains least from the empty-space tests.
+/// no test precedes, are 42%, 77% and 38% of all group steps; a test at step 0 took only
+/// 10%, 8% and 6% off (above). My reading, not measured: the first window's box holds
+/// the pixel's own surface, whose nearest depth taken along the box's worst ray lies in
+/// front of the plane, so that only the per-sample test passes over those samples; and
+/// so the dragon (step 12, few samples past the first window) gains least from the
+/// empty-space tests.
 /// An exact single read in place of the tile gather where every reading lane reads the
 /// same run (a test's lanes read 1.85-2.23 distinct tiles on average, one in 49-59% of
 /// the tests) gave 0.99-1.00 in one order and 0.96-1.01 in the other (2026-12-21). The
 /// depth, and then also the normals, in 2 MB pages (`madvise`; 6-61 MB of
 /// `AnonHugePages` seen) against 4 KB pages, which went first alternating rep by rep:
-/// 0.92-1.02, within noise, so TLB misses are not what the march waits on.
+/// 0.92-1.02, within noise: the march does not measurably wait on those images' TLB
+/// misses (the tiles were not tried).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally, const GATHER: bool>(
@@ -1500,14 +1504,15 @@ mod gather {
         /// orders, 2026-12-21). Not tried: a row of a 4 x 4 block read as one 4-wide load
         /// where its texels are consecutive, which is so in every row of 59%, 54% and 50%
         /// of the lane-read steps of the nave, dragon and cathedral (counted 2026-12-21).
-        /// Nor one permute of two loads per pair of block rows: every reading lane of a
-        /// row within 8 texels of its first lane's (in the flat image) in 66%, 60% and
-        /// 57% of the steps, hardly more than within 4 (62%, 55%, 56%), for a row's
-        /// lanes straddle two image rows (their starts differ by the jitter); a window of
-        /// 16 x 8 texels holds all 16 lanes' texels in 86%, 77% and 79% (counted the same
-        /// day). Lanes inside the image but no longer marching that read their own
-        /// texel instead of index 0, so that the addresses do not wait on the last step's
-        /// verdicts, gave 0.97-1.01 in one order and 0.99-1.02 in the other (2026-12-21).
+        /// Nor a permute (`vpermi2ps`) of 8 texels loaded per block row: every reading
+        /// lane of a row lies within 8 texels of its first lane's (in the flat image) in
+        /// 66%, 60% and 57% of the steps, hardly more than within 4 (62%, 55%, 56%); my
+        /// reading is that a row's lanes straddle two image rows (their starts differ by
+        /// the jitter). A window of 16 x 8 texels holds all 16 lanes' texels in 86%, 77%
+        /// and 79% (counted the same day). Lanes inside the image but no longer marching
+        /// that read their own texel instead of index 0, so that the addresses do not
+        /// wait on the last step's verdicts, gave 0.97-1.01 in one order and 0.99-1.02 in
+        /// the other (2026-12-21).
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,
