@@ -769,6 +769,30 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         build_target(),
         depth_reads(),
     );
+    // The work behind each row: how many marches stop early, and what the skip saved.
+    table += &format!(
+        "\nWork per frame. Early exits: surface pixels whose march stops at a blocking sample (occluded); the others march to their last sample or out of the image. Positions: sample positions the plain march visits, of which \"tested\" read a surface and ran the blocked test. Group steps: steps of {} pixels marched in lockstep by the CPU pass; its empty-space tests each cover {} samples ({} for the long ones, counted among them, tried first after a test that passed where the step allows), and a test that passes skips them for every lane.\n\n| case | surface px | early exits | positions/px | tested/px | group steps | empty-space tests | of them skipped | long-window tests | of them skipped |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        ssro_cpu::lanes::LANES,
+        ssro_cpu::lanes::WINDOW,
+        ssro_cpu::lanes::LONG_WINDOW,
+    );
+    let pct = |a: u64, b: u64| 100.0 * a as f64 / b.max(1) as f64;
+    for r in &rows {
+        table += &format!(
+            "| {} | {} | {} ({:.1}%) | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% |\n",
+            r.case,
+            r.surface_pixels,
+            r.occluded_pixels,
+            pct(r.occluded_pixels, r.surface_pixels),
+            r.positions_per_pixel,
+            r.tested_per_pixel,
+            r.pass_group_steps,
+            r.pass_window_tests,
+            pct(r.pass_windows_skipped, r.pass_window_tests),
+            r.pass_long_window_tests,
+            pct(r.pass_long_windows_skipped, r.pass_long_window_tests),
+        );
+    }
     println!("{table}");
 
     let series = |name: &str, k: usize, pts: Vec<(f64, f64)>| Series {
