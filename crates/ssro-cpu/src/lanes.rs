@@ -585,6 +585,20 @@ impl Starts {
 /// front of the plane, so that only the per-sample test passes over those samples; and
 /// so the dragon (step 12, few samples past the first window) gains least from the
 /// empty-space tests.
+///
+/// What a better first-window test could gain (counted 2026-12-21, nave / dragon /
+/// cathedral): in 88%, 81% and 78% of the marching groups no lane's [`Screen`] lets a
+/// sample of the first window through, so none blocks there, and those groups' first
+/// windows are 38%, 64% and 30% of all group steps. The test of [`SkipWindow`] at step 0
+/// passes for 20%, 8% and 11% of the groups; with the exact nearest depth over the
+/// samples' own texels in place of the tiles' (the same box and corner), 28%, 23% and
+/// 19%; the plane and ball tests made on each sample's own texel pass for every lane
+/// in 87%, 77% and 75%. So the box, whose nearest depth is taken along its worst ray,
+/// is what fails, not the plane or the ball: a bound of the depth that varies across the
+/// box (a plane bounding `1/z` per tile, say, exact on floors and walls) looks like the
+/// lever (my reading; not built). The first window's reads and screens made at once, before the loop, and
+/// the loop taken from step 0 again where some lane's screen let a sample through, was
+/// slower: 1.00-1.04 in one order, 1.03-1.05 in the other.
 /// An exact single read in place of the tile gather where every reading lane reads the
 /// same run (a test's lanes read 1.85-2.23 distinct tiles on average, one in 49-59% of
 /// the tests) gave 0.99-1.00 in one order and 0.96-1.01 in the other (2026-12-21). The
