@@ -594,11 +594,30 @@ impl Starts {
 /// samples' own texels in place of the tiles' (the same box and corner), 28%, 23% and
 /// 19%; the plane and ball tests made on each sample's own texel pass for every lane
 /// in 87%, 77% and 75%. So the box, whose nearest depth is taken along its worst ray,
-/// is what fails, not the plane or the ball: a bound of the depth that varies across the
-/// box (a plane bounding `1/z` per tile, say, exact on floors and walls) looks like the
-/// lever (my reading; not built). The first window's reads and screens made at once, before the loop, and
-/// the loop taken from step 0 again where some lane's screen let a sample through, was
-/// slower: 1.00-1.04 in one order, 1.03-1.05 in the other.
+/// is what fails, not the plane or the ball.
+///
+/// A depth bound that varies across the box, tried and dropped (2026-12-21): per tile, a
+/// plane bounding `1/z` from above over its texels with a surface (least squares in
+/// `f64`, raised by the largest residual, rounded up to `f32`), so that
+/// `z >= 1 / (a + b dx + c dy)`; the plane test then holds over a box where, at its four
+/// corners, `m.q <= 0`, `a + b dx + c dy > 0` and `m.q < limit (a + b dx + c dy)` (a
+/// ratio of affine functions peaks at a corner of a rectangle). Counted with a plane per
+/// tile of 8 px, tested over each lane's own tiles and in `f64`, the test at step 0
+/// together with the tiles' passed for 77%, 64% and 56% of the groups (16 px: 74%, 62%,
+/// 49%), and it raised the loop's short tests from 50%, 66%, 46% to 59%, 75%, 55%. Built
+/// on the lanes as a test at step 0 only (tiles of 16 px at step 4, 64 px at the
+/// dragon's 12; the tiles of the union of the lanes' boxes, at most 4 x 4, read once
+/// each; no ball), the results stayed the same bit for bit and the group steps fell by
+/// 29%, 36% and 16%, but the pass was not faster: 1.02, 1.01 and 0.96 against the pass
+/// without the test (one order, 21 reps), both building the planes (2.8-3.9 ms a frame,
+/// which the pass without them does not pay). The test alone, its result unused, cost
+/// 1.08-1.13; the skipping saved 11-15% of the time for those 16-36% of the steps, so
+/// the first windows' steps cost less than the average step. It would need a test and
+/// a build several times cheaper to pay.
+///
+/// The first window's reads and screens made at once, before the loop, and the loop
+/// taken from step 0 again where some lane's screen let a sample through, was slower:
+/// 1.00-1.04 in one order, 1.03-1.05 in the other.
 /// An exact single read in place of the tile gather where every reading lane reads the
 /// same run (a test's lanes read 1.85-2.23 distinct tiles on average, one in 49-59% of
 /// the tests) gave 0.99-1.00 in one order and 0.96-1.01 in the other (2026-12-21). The
