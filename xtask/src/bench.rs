@@ -268,6 +268,9 @@ struct Row {
     bvh_build_ms: f64,
     surface_pixels: u64,
     occluded_pixels: u64,
+    /// Of the occluded, those that face away from the eye (no march); the others'
+    /// marches stopped early, at a blocking sample.
+    facing_away_pixels: u64,
     positions_per_pixel: f64,
     tested_per_pixel: f64,
     /// What the CPU pass (with its skip) read and did, per pixel and per frame.
@@ -434,6 +437,7 @@ fn row(
         bvh_build_ms,
         surface_pixels: surface,
         occluded_pixels: occluded,
+        facing_away_pixels: stats.facing_away,
         positions_per_pixel: stats.positions as f64 / px,
         tested_per_pixel: stats.tested as f64 / px,
         pass_depth_reads_per_pixel: work.depth_reads as f64 / px,
@@ -771,7 +775,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
     // The work behind each row: how many marches stop early, and what the skip saved.
     table += &format!(
-        "\nWork per frame. Early exits: surface pixels whose march stops at a blocking sample (occluded); the others march to their last sample or out of the image. Positions: sample positions the plain march visits, of which \"tested\" read a surface and ran the blocked test. Group steps: steps of {} pixels marched in lockstep by the CPU pass; its empty-space tests each cover {} samples ({} for the long ones, counted among them, tried first after a test that passed where the step allows), and a test that passes skips them for every lane.\n\n| case | surface px | early exits | positions/px | tested/px | group steps | empty-space tests | of them skipped | long-window tests | of them skipped |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "\nWork per frame. Early exits: surface pixels whose march stops at a blocking sample, and so are occluded; the other occluded pixels face away from the eye (no march), and the visible ones march to their last sample or out of the image, or need no march. Positions: sample positions the plain march visits, of which \"tested\" read a surface and ran the blocked test. Group steps: steps of {} pixels marched in lockstep by the CPU pass; its empty-space tests each cover {} samples ({} for the long ones, counted among them, tried first after a test that passed where the step allows), and a test that passes skips them for every lane.\n\n| case | surface px | early exits | facing away | positions/px | tested/px | group steps | empty-space tests | of them skipped | long-window tests | of them skipped |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
         ssro_cpu::lanes::LANES,
         ssro_cpu::lanes::WINDOW,
         ssro_cpu::lanes::LONG_WINDOW,
@@ -779,11 +783,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let pct = |a: u64, b: u64| 100.0 * a as f64 / b.max(1) as f64;
     for r in &rows {
         table += &format!(
-            "| {} | {} | {} ({:.1}%) | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% |\n",
+            "| {} | {} | {} ({:.1}%) | {} | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% |\n",
             r.case,
             r.surface_pixels,
-            r.occluded_pixels,
-            pct(r.occluded_pixels, r.surface_pixels),
+            r.occluded_pixels - r.facing_away_pixels,
+            pct(r.occluded_pixels - r.facing_away_pixels, r.surface_pixels),
+            r.facing_away_pixels,
             r.positions_per_pixel,
             r.tested_per_pixel,
             r.pass_group_steps,

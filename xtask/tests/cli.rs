@@ -152,11 +152,15 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
     assert!(case["reference_ms"]["median"].as_f64().unwrap() > 0.0);
     assert!(case["tested_per_pixel"].as_f64().unwrap() > 0.0);
     assert!(case["bound_ms"].as_f64().unwrap() > 0.0);
-    let (surface, occluded) = (
+    let (surface, occluded, away) = (
         case["surface_pixels"].as_u64().unwrap(),
         case["occluded_pixels"].as_u64().unwrap(),
+        case["facing_away_pixels"].as_u64().unwrap(),
     );
-    assert!(surface > 0 && occluded <= surface, "{surface} {occluded}");
+    assert!(
+        surface > 0 && away <= occluded && occluded <= surface,
+        "{surface} {occluded} {away}"
+    );
     // The work table has a row per case.
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
     let work_rows = md

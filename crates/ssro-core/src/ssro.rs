@@ -927,9 +927,17 @@ pub struct MarchStats {
     pub positions: u64,
     /// Samples that read a surface and ran the blocked test.
     pub tested: u64,
+    /// Pixels with a surface that face away from the eye (`cos_a` not above 0): occluded
+    /// by [`blocking_threshold`] without a march.
+    pub facing_away: u64,
 }
 
 impl MarchObserver for MarchStats {
+    #[inline(always)]
+    fn start(&mut self, cos_a: f32) {
+        // Written as `blocking_threshold` is, so that NaN counts.
+        self.facing_away += u64::from(!(cos_a > 0.0));
+    }
     #[inline(always)]
     fn position(&mut self, _q: Vec2) {
         self.positions += 1;

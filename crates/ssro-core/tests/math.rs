@@ -189,6 +189,17 @@ fn bias_lowers_the_threshold_angle_exactly() {
 }
 
 #[test]
+fn march_stats_count_as_facing_away_what_the_threshold_occludes() {
+    let c = SsroConstants::new(&SsroParams::default(), &Projection::new(8, 8, 45.0)).unwrap();
+    for cos_a in [-1.0f32, -0.2, -0.0, 0.0, 1e-30, 0.3, 1.0, f32::NAN] {
+        let mut s = MarchStats::default();
+        s.start(cos_a);
+        let occluded = blocking_threshold(cos_a, &c) == Threshold::Occluded;
+        assert_eq!(s.facing_away, u64::from(occluded), "cos_a {cos_a}");
+    }
+}
+
+#[test]
 fn start_offset_is_in_unit_interval_and_plain_without_jitter() {
     let proj = Projection::new(64, 64, 45.0);
     let plain = SsroConstants::new(&SsroParams::default(), &proj).unwrap();
