@@ -451,9 +451,9 @@ fn row(
     })
 }
 
-/// How the CPU pass reads a step's depths on this CPU, in words.
-fn depth_reads() -> &'static str {
-    match ssro_cpu::lanes::DepthReads::for_this_cpu() {
+/// How the CPU pass reads a step's depths, in words.
+fn depth_reads(reads: ssro_cpu::lanes::DepthReads) -> &'static str {
+    match reads {
         ssro_cpu::lanes::DepthReads::Gather => "by one gather",
         ssro_cpu::lanes::DepthReads::Lanes => "lane by lane",
     }
@@ -733,6 +733,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let depth = r.pass_depth_reads_per_pixel * px;
         bound(r, depth, depth + r.pass_tile_reads_per_pixel * px)
     };
+    // How the timed passes (`CpuSsro::new()`) read their depths.
+    let reads = ssro_cpu::CpuSsro::new().depth_reads;
     let mut table = String::new();
     table += &format!(
         "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
@@ -771,7 +773,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         scattered_rate / 1e6,
         ssro_cpu::lanes::LANES,
         build_target(),
-        depth_reads(),
+        depth_reads(reads),
     );
     // The work behind each row: how many marches stop early, and what the skip saved.
     table += &format!(
@@ -782,12 +784,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
     let pct = |a: u64, b: u64| 100.0 * a as f64 / b.max(1) as f64;
     for r in &rows {
+        let early = r.occluded_pixels - r.facing_away_pixels;
         table += &format!(
             "| {} | {} | {} ({:.1}%) | {} | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% |\n",
             r.case,
             r.surface_pixels,
-            r.occluded_pixels - r.facing_away_pixels,
-            pct(r.occluded_pixels - r.facing_away_pixels, r.surface_pixels),
+            early,
+            pct(early, r.surface_pixels),
             r.facing_away_pixels,
             r.positions_per_pixel,
             r.tested_per_pixel,
@@ -947,7 +950,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "reps": reps,
         "build_target": build_target(),
         "cpu_lanes": ssro_cpu::lanes::LANES,
-        "cpu_depth_reads": format!("{:?}", ssro_cpu::lanes::DepthReads::for_this_cpu()),
+        "cpu_depth_reads": format!("{reads:?}"),
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),

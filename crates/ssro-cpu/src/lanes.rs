@@ -136,9 +136,11 @@ impl DepthReads {
     /// (const-generic instances alternated in one process): on the AMD EPYC VM with
     /// AVX-512 (16 lanes, 2026-12-21), six runs of 15 to 21 reps in both orders gave nave
     /// 0.85-0.97, dragon 0.88-1.04, cathedral 0.87-0.96 (medians of the six 0.87, 0.93,
-    /// 0.89); on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
-    /// (the docs of `gather::Texels::read`); on the Xeon VM with AVX-512 the gather was 7-13%
-    /// faster (before 2026-12-21 `lanes_of` made 16 lanes through memory, not in
+    /// 0.89), and again later that day, the two as `CpuSsro::depth_reads` of two passes
+    /// alternated rep by rep, four runs of 21 reps in both orders: nave 0.84-0.90, dragon
+    /// 0.85-0.93, cathedral 0.87-0.90; on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
+    /// (the docs of `gather::Texels::read`); on the Xeon VM with AVX-512 the gather was
+    /// 7-13% faster (before 2026-12-21 `lanes_of` made 16 lanes through memory, not in
     /// registers; not measured since).
     /// Intel CPUs with AVX2 only keep lane reads, unmeasured either way.
     pub fn for_this_cpu() -> Self {
