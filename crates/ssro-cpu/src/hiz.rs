@@ -4,41 +4,12 @@
 //! block ([`ssro_core::ssro::SkipPlane`]).
 //!
 //! A box is bounded by the tiles that hold it, rounded out to whole tiles, rather than by
-//! the 2 x 2 tiles of a coarser level that a min-depth pyramid reads. On the nave at step 4,
-//! 74% of the skip tests (all 16 lanes at once, a row of 16 pixels) passed this way when
-//! the tiles replaced the pyramid, against 64% with the pyramid and 80% for the true
-//! minimum over each box, and the group steps fell from 3.07M to 2.33M a frame; the test
-//! is one gather instead of four. With the lanes in blocks of 4 x 4, 80% pass (before the
-//! long windows of `lanes::LONG_WINDOW` were added).
-//!
-//! The tiles are `f32`. A copy in 16 bits (each value's upper half, which rounds a
-//! positive depth down, so the bound holds), half the 2.5 MB that the nave and cathedral
-//! read at step 4 and gathered as 32-bit words at a 2-byte scale, took 1.6-3.8% more
-//! group steps for its coarser depths and was no faster: median per-rep ratios, both
-//! orders, nave 1.00, dragon 1.02-1.03, cathedral 1.00-1.03 (2026-12-17). Runs of up to
-//! 3 x 3 tiles (`SKIP_TILE_SPAN` 3; at step 4, tiles of 16 px, 9 planes instead of 25,
-//! 184 KB) took 14-17% more group steps, and alternated builds were within their noise.
-//! Again on the AVX-512 EPYC VM (2026-12-21; 1 MB of L2 a core, which the 2.5 MB of
-//! tiles of span 5 at step 4 exceed): spans of 3 and of 4 (tiles of 16 px at step 4
-//! either way, 184 KB and 328 KB) took 13-16% more group steps on the nave and cathedral
-//! and were no faster in three alternated runs of each build (medians of 11 passes, on a
-//! machine then so loaded that single medians varied up to twofold).
-//!
-//! A test's lanes read few cache lines of the tiles: counted on the nave, dragon and
-//! cathedral (2026-12-21), 2.26, 2.20 and 2.79 distinct lines a test on average, one
-//! line in 53%, 49% and 42% of the tests. With the `SPAN * SPAN` values of each tile
-//! stored together instead of plane by plane it would be 1.95, 1.95 and 2.35 (counted
-//! only, not built).
-//!
-//! Only the nearest depth is kept. Farthest-depth tiles beside them (same sizes and
-//! layout, read only where the plane and ball tests both fail) let a window be skipped
-//! where every texel is nearer than the ball (`z < z_P - radius`: the march passes behind
-//! a foreground surface). That took 2.8% of the group steps off the nave, 0.7% off the
-//! dragon and 4.4% off the cathedral, but building those tiles (for both window lengths)
-//! and reading them made the pass 10%, 3% and 8% slower (median ratios, rep by rep in one
-//! process, 2026-12-17), so they were dropped. (The plane test gains nothing from them:
-//! the camera lies on the side of `SkipPlane::m` that can block, so no texel is below the
-//! plane for being near.)
+//! the 2 x 2 tiles of a coarser level that a min-depth pyramid reads: more tests pass
+//! (on the nave 74% against 64%, when the tiles replaced the pyramid), and a test is one
+//! gather instead of four. The tiles are `f32` and hold only the nearest depth: tiles in
+//! 16 bits, shorter runs and farthest-depth tiles beside them were each no faster
+//! (`crates/ssro-cpu/PERFORMANCE.md`, "Empty-space tests" and "Dropped: layout and
+//! memory").
 //!
 //! The GPU pass builds the same tiles (`tiles_base` and `tiles_runs` in
 //! `shaders/ssro.wgsl`) and reads them in `skip_window`.

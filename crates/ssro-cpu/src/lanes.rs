@@ -49,30 +49,10 @@
 //! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
 //! (`.cargo/config.toml`).
 //!
-//! What the depth reads cost: with every read sent to the image's first 4096 texels
-//! (always cached; the marches then take other steps), a group step cost 28-30% less on
-//! the EPYC VM, so cache misses are about a quarter of the march. Two layouts meant to
-//! cut them were slower, as median per-rep ratios in one process: a copy of the depth
-//! made each frame in 4 x 4 texel tiles (one cache line each) and read by the march, 1.03
-//! to 1.06 with its copy; the bands walked in column stripes of 64 to 256 pixels, top to
-//! bottom, so that what a band reads is still in L2 for the band below, 0.97 to 1.13
-//! (below 1 only once: the nave in stripes of 128).
-//!
-//! Where the instructions go (callgrind, 8 lanes, the cathedral at step 4, one pass of
-//! about 800M instructions, 2026-12-17: 809M before `Texels` and the counted test step,
-//! 747M after): about 110 a group step on its common path (of
-//! which some 25 read the eight depths and 30 are the `Screen`) over 3.05M steps, 40%;
-//! about 130 an empty-space test over 1.24M tests, 20%, with their set-up and the ball
-//! some 8% more; about 740 a group's set-up and start, 15%. On the dragon (step 12,
-//! fewer samples a pixel) the set-ups and per-block work are 40%. At the pass times of
-//! that day (70 to 110 ms) that is 1.3 to 2 instructions a cycle. The VM has no hardware
-//! counters; `perf` sampling by time put 14% of the cathedral's pass on the instruction
-//! after the tiles' gather, but tiles in half the bytes were no faster (`hiz`).
-//!
-//! The ratios quoted in this module's docs were mostly measured with both variants in
-//! one function behind a runtime switch, which changes how both compile; one such
-//! result was reversed when the variants were built as separate instances (a
-//! `const` generic chosen in `passes.rs`). Treat a few percent as unconfirmed.
+//! Why each choice was made, with the numbers, and what was measured and dropped:
+//! `crates/ssro-cpu/PERFORMANCE.md`. In short, on the 2-core VMs we measure on, cache
+//! misses on the depth are about a quarter of a group step, and the first [`WINDOW`]
+//! steps of each march, which no empty-space test precedes, are 38-77% of the steps.
 
 use glam::{Vec2, Vec3};
 use ssro_core::ssro::{
@@ -99,23 +79,13 @@ pub type I32s = wide::i32x8;
 use crate::hiz::{MinDepthTiles, SPAN};
 
 /// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
-/// this project's AVX-512 machine the 16-lane build (blocks of 4 x 4) beat the 8-lane one
-/// for x86-64-v3 (4 x 2): best minimum of 5 alternated runs, nave 38.8 vs 55.2 ms,
-/// cathedral 43.6 vs 62.6, dragon 14.1 vs 19.2 (before the long windows).
-/// On the AMD EPYC VM with AVX-512 (2026-12-21), against the x86-64-v3 build (8 lanes),
-/// three alternated runs of each, medians of 11 passes: nave 50-54 against 57-71 ms,
-/// dragon 19-20 against 25-27, cathedral 59-72 against 90-99.
+/// both AVX-512 VMs we measured on, the 16-lane build beat the 8-lane one for x86-64-v3
+/// (the cathedral 59-72 against 90-99 ms on the EPYC; PERFORMANCE.md, "Lanes and blocks").
 #[cfg(target_feature = "avx512f")]
 pub const LANES: usize = 16;
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
-/// the AMD EPYC VM (AVX2, where 256-bit FMAs issue at half the 128-bit rate: one per
-/// cycle against two, in a probe) a 4-lane SSE build (blocks of 2 x 2) was still slower
-/// than this one: dragon 44.2-45.1 against 37.4-37.8 ms, nave 129-132 against 116-128,
-/// cathedral 149-152 against 131-135 (medians of 9, three alternated runs). Sixteen lanes
-/// as two AVX registers (`wide`'s `f32x16` without AVX-512, blocks of 4 x 4) take 52-56% of
-/// the group steps (nave 1.27M, dragon 0.57M, cathedral 1.69M) but were not faster:
-/// medians of 7 alternated runs of the two builds, nave 87.8 against 72.1 ms, cathedral
-/// 100 against 108, dragon 29.3 against 31.5, each within this VM's spread.
+/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. With
+/// AVX2 only, a 4-lane SSE build was slower, and 16 lanes as two AVX registers took about
+/// half the group steps but were no faster (PERFORMANCE.md, "Lanes and blocks").
 #[cfg(not(target_feature = "avx512f"))]
 pub const LANES: usize = 8;
 
@@ -132,17 +102,11 @@ pub enum DepthReads {
 
 impl DepthReads {
     /// [`DepthReads::Gather`] with 16 lanes on a CPU not made by AMD, else
-    /// [`DepthReads::Lanes`]. As median per-rep ratios of lane reads to the gather
-    /// (const-generic instances alternated in one process): on the AMD EPYC VM with
-    /// AVX-512 (16 lanes, 2026-12-21), six runs of 15 to 21 reps in both orders gave nave
-    /// 0.85-0.97, dragon 0.88-1.04, cathedral 0.87-0.96 (medians of the six 0.87, 0.93,
-    /// 0.89), and again later that day, the two as `CpuSsro::depth_reads` of two passes
-    /// alternated rep by rep, four runs of 21 reps in both orders: nave 0.84-0.90, dragon
-    /// 0.85-0.93, cathedral 0.87-0.90; on the AMD EPYC VM with AVX2 (8 lanes), 0.95-0.98
-    /// (the docs of `gather::Texels::read`); on the Xeon VM with AVX-512 the gather was
-    /// 7-13% faster (before 2026-12-21 `lanes_of` made 16 lanes through memory, not in
-    /// registers; not measured since).
-    /// Intel CPUs with AVX2 only keep lane reads, unmeasured either way.
+    /// [`DepthReads::Lanes`]. On an AVX-512 AMD EPYC, lane reads took 0.84-0.93 of the
+    /// gather's time (median per-rep ratios, four runs of 21 reps in both orders); on
+    /// an AVX2 one 0.95-0.98; on an AVX-512 Xeon the gather was 7-13% faster, measured
+    /// before lane reads were made in registers. Intel CPUs with AVX2 only keep lane
+    /// reads, unmeasured either way. PERFORMANCE.md, "A step's depths", has the runs.
     pub fn for_this_cpu() -> Self {
         if LANES == 16 && !gather::made_by_amd() {
             DepthReads::Gather
@@ -165,17 +129,13 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 
 /// The samples of the test that follows one that passed: twice [`WINDOW`], on tiles sized
 /// for it ([`SkipTiles::long`]); where it fails, the [`WINDOW`] test follows at once.
-/// Median per-rep ratios to [`WINDOW`] tests alone: nave 0.91, cathedral 0.94-0.96,
-/// dragon 0.98-1.02; four times [`WINDOW`] after a long window passed gained about 1%
-/// more, within noise. Without the [`WINDOW`] test where a long one fails, the nave took
-/// 21% more group steps and the cathedral 21% (the dragon 2%), and the pass was 4-7%,
-/// 5-9% and 2% slower (median per-rep ratios, both orders).
+/// Empty space comes in long runs: against [`WINDOW`] tests alone the nave took 0.91 of
+/// the time, the cathedral 0.94-0.96 (PERFORMANCE.md, "Empty-space tests").
 pub const LONG_WINDOW: u32 = 2 * WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX they are inserted in
-/// registers (with AVX-512 two halves of eight, then joined): when this was written,
-/// going through memory (`F32s::new` of an array) stalled on store forwarding, the
-/// hottest instruction of the 8-lane pass in a profile (not measured again since).
+/// registers (with AVX-512 two halves of eight, then joined): going through memory
+/// (`F32s::new` of an array) stalled on store forwarding when this was written.
 #[inline(always)]
 fn lanes_of(v: [f32; LANES]) -> F32s {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
@@ -222,10 +182,9 @@ fn sample_texels(i: F32s, s: [F32s; 2], d: [F32s; 2], j: F32s, c: &SsroConstants
 
 /// Lanes whose texel `(floor(tx), floor(ty))` lies in the image. The same lanes whether
 /// or not `tx` and `ty` are floored first: the image's bounds are whole numbers, and a
-/// NaN is outside either way. Cutting each lane's count at its first sample outside the
-/// image instead (positions are monotone along a march, so the rest lie outside too),
-/// found before the march and the reads' indices clamped, saved this test at every
-/// step but was mixed on the EPYC VM: dragon 1.03, nave 0.985, cathedral 0.97.
+/// NaN is outside either way. Counts cut at the first sample outside the image, saving
+/// this test, were no better (PERFORMANCE.md, "Dropped: other reads and checks of a
+/// step").
 #[inline(always)]
 fn in_image(tx: F32s, ty: F32s, c: &SsroConstants) -> F32s {
     let side = |n: u32| F32s::splat(n as f32);
@@ -247,29 +206,21 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
 /// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 16 lanes,
-/// 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (median per-rep ratios to 16 x 1 of
-/// 0.80-0.83 on the nave and 0.79-0.82 on the cathedral for 4 x 4, 0.85-0.89 for the
-/// others; the dragon's about 1.0 for all).
+/// 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (0.80-0.83 of 16 x 1's time on the nave;
+/// PERFORMANCE.md, "Lanes and blocks").
 #[cfg(target_feature = "avx512f")]
 pub const BLOCK_W: usize = 4;
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
 /// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 8 lanes,
-/// 2 x 4 takes fewer group steps than 4 x 2 (nave 2.29M against 2.36M, cathedral 3.05M
-/// against 3.19M; dragon 1.097M against 1.091M). Their times, separate builds alternated
-/// on the EPYC VM, were within its noise (medians of 9 to 15: nave 77-85 ms against
-/// 80-86, cathedral 91-112 against 95-109, dragon 32-39 against 26-36); 2 x 4 is kept for
-/// its steps.
+/// 2 x 4 takes fewer group steps than 4 x 2, in times within the noise
+/// (PERFORMANCE.md, "Lanes and blocks").
 #[cfg(not(target_feature = "avx512f"))]
 pub const BLOCK_W: usize = 2;
 /// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
 pub const BAND: usize = LANES / BLOCK_W;
 
-/// Blocks whose set-ups [`visibility_band`] makes, one after another, before they march.
-/// Against the loop before, which made each block's set-up just before the block to its
-/// left marched and moved it out to march, as median per-rep ratios (variants alternated
-/// in one process, in both orders): 8 gave dragon 0.91-0.97, nave 0.96-1.00, cathedral
-/// 0.95-0.98; 1 (no set-up ahead, marched in place) 0.97-0.98 in one order, and 4 and
-/// 16 lay between.
+/// Blocks whose set-ups [`visibility_band`] makes, one after another, before they march:
+/// 8 gained most, up to 9% on the dragon (PERFORMANCE.md, "Set-up").
 pub const SETUP_BATCH: usize = 8;
 
 /// Rows `y0..y0 + out.len() / width` (at most [`BAND`]) of the SSRO pass:
@@ -284,8 +235,8 @@ pub const SETUP_BATCH: usize = 8;
 /// `GATHER`, else lane by lane ([`DepthReads`]): the same values either way.
 ///
 /// Returns whether every pixel of the band passed [`GBuffer::pixel_is_valid`], checked on
-/// the values the set-up reads anyway (6% of the dragon's pass as a pass of its own, when
-/// the lanes were rows of 16).
+/// the values the set-up reads anyway (as a pass of its own it cost 6% of the dragon's
+/// pass).
 /// Where one did not, the band's codes mean nothing and [`GBuffer::validate_pixels`]
 /// says what is wrong.
 #[must_use = "a band whose pixels failed the check holds no verdicts"]
@@ -548,85 +499,19 @@ impl Starts {
 ///
 /// Neighbouring pixels march along nearly the same line, so one step's reads lie
 /// near each other in the image, and no lane waits for another pixel's set-up. The reads
-/// of step `i + 1` are made before the arithmetic of step `i`, so that the gather's
-/// latency overlaps it (2-9% on the nave, cathedral and dragon with 16 lanes, as the best
-/// of 25 alternated runs: a small gain on this noisy machine). With 8 lanes on the EPYC
-/// VM, as median per-rep ratios of const-generic instances: reading at the step itself
-/// was 5-8% slower, two steps ahead 9-14% slower, and prefetching the texels of 2 to 5
-/// steps ahead 17-19% slower on the dragon. With 16 lanes on the AVX-512 EPYC VM
-/// (2026-12-21), where `perf` puts much of the pass's time on the lane reads' index
-/// extractions (the loads' misses, as we read it), prefetching only the texel of each
-/// block row's first lane (4 prefetches a step) 2, 3, 4 or 6 steps ahead was slower:
-/// 1.04-1.15 on the nave and dragon, 0.97-1.10 on the cathedral (three runs of 21 reps,
-/// both orders for 4 steps).
+/// of step `i + 1` are made before the arithmetic of step `i`, so that their latency
+/// overlaps it (one step ahead beat none and two; prefetching further was slower).
 ///
 /// Every [`WINDOW`]th step from the [`WINDOW`]th on, if the tiles are given, the next
 /// [`WINDOW`] samples of every marching lane are tested at once ([`SkipWindow`]); when
 /// none of them can block, in any lane, those steps are not taken. After such a skip the
 /// next test covers [`LONG_WINDOW`] samples first, and the [`WINDOW`] ones only where
-/// that fails. A test at step 0 as well took 10%, 8% and 6% of the group steps off the
-/// nave, dragon and cathedral, but most such tests fail (the pixel's own surface is near),
-/// and the pass was no faster: median per-rep ratios 0.99, 1.03, 1.01 (one order).
-/// Backing off after tests that fail (leaving out the next test after each failure, or
-/// `k - 1` tests after the `k`th failure in a row) took out 7% or 3% of the nave's tests
-/// for 12% or 3% more group steps: ratios 0.98 to 1.04, or 0.97 to 1.00 (both orders),
-/// within noise.
-/// Leaving out the test after a step whose screen let a lane through (a surface near)
-/// took out 2.5-5.5% of the tests for 1-4% more group steps: 0.97 to 1.01.
-/// Counted, not built (2026-12-21): after a test that fails, its first 4 samples alone
-/// would pass for every lane in 35%, 27% and 37% of cases (nave, dragon, cathedral) and
-/// both halves in 15-17%. A test costs about as much as a step, so by my estimate testing
-/// half windows after a failure would save some 2 steps for 1.35 tests: a few percent at
-/// most.
+/// that fails. No test precedes the first window, which holds the pixel's own surface:
+/// there the tiles' box nearly always fails, and the tests tried in its place cost what
+/// they saved.
 ///
-/// Where the steps are (counted 2026-12-21): the groups that march take 18.6, 9.9 and
-/// 20.7 steps on average (nave, dragon, cathedral), and the first [`WINDOW`] steps, which
-/// no test precedes, are 42%, 77% and 38% of all group steps; a test at step 0 took only
-/// 10%, 8% and 6% off (above). My reading, not measured: the first window's box holds
-/// the pixel's own surface, whose nearest depth taken along the box's worst ray lies in
-/// front of the plane, so that only the per-sample test passes over those samples; and
-/// so the dragon (step 12, few samples past the first window) gains least from the
-/// empty-space tests.
-///
-/// What a better first-window test could gain (counted 2026-12-21, nave / dragon /
-/// cathedral): in 88%, 81% and 78% of the marching groups no lane's [`Screen`] lets a
-/// sample of the first window through, so none blocks there, and those groups' first
-/// windows are 38%, 64% and 30% of all group steps. The test of [`SkipWindow`] at step 0
-/// passes for 20%, 8% and 11% of the groups; with the exact nearest depth over the
-/// samples' own texels in place of the tiles' (the same box and corner), 28%, 23% and
-/// 19%; the plane and ball tests made on each sample's own texel pass for every lane
-/// in 87%, 77% and 75%. So the box, whose nearest depth is taken along its worst ray,
-/// is what fails, not the plane or the ball.
-///
-/// A depth bound that varies across the box, tried and dropped (2026-12-21): per tile, a
-/// plane bounding `1/z` from above over its texels with a surface (least squares in
-/// `f64`, raised by the largest residual, rounded up to `f32`), so that
-/// `z >= 1 / (a + b dx + c dy)`; the plane test then holds over a box where, at its four
-/// corners, `m.q <= 0`, `a + b dx + c dy > 0` and `m.q < limit (a + b dx + c dy)` (a
-/// ratio of affine functions peaks at a corner of a rectangle). Counted with a plane per
-/// tile of 8 px, tested over each lane's own tiles and in `f64`, the test at step 0
-/// together with the tiles' passed for 77%, 64% and 56% of the groups (16 px: 74%, 62%,
-/// 49%), and it raised the loop's short tests from 50%, 66%, 46% to 59%, 75%, 55%. Built
-/// on the lanes as a test at step 0 only (tiles of 16 px at step 4, 64 px at the
-/// dragon's 12; the tiles of the union of the lanes' boxes, at most 4 x 4, read once
-/// each; no ball), the results stayed the same bit for bit and the group steps fell by
-/// 29%, 36% and 16%, but the pass was not faster: 1.02, 1.01 and 0.96 against the pass
-/// without the test (one order, 21 reps), both building the planes (2.8-3.9 ms a frame,
-/// which the pass without them does not pay). The test alone, its result unused, cost
-/// 1.08-1.13; the skipping saved 11-15% of the time for those 16-36% of the steps, so
-/// the first windows' steps cost less than the average step. It would need a test and
-/// a build several times cheaper to pay.
-///
-/// The first window's reads and screens made at once, before the loop, and the loop
-/// taken from step 0 again where some lane's screen let a sample through, was slower:
-/// 1.00-1.04 in one order, 1.03-1.05 in the other.
-/// An exact single read in place of the tile gather where every reading lane reads the
-/// same run (a test's lanes read 1.85-2.23 distinct tiles on average, one in 49-59% of
-/// the tests) gave 0.99-1.00 in one order and 0.96-1.01 in the other (2026-12-21). The
-/// depth, and then also the normals, in 2 MB pages (`madvise`; 6-61 MB of
-/// `AnonHugePages` seen) against 4 KB pages, which went first alternating rep by rep:
-/// 0.92-1.02, within noise: the march does not measurably wait on those images' TLB
-/// misses (the tiles were not tried).
+/// PERFORMANCE.md has the numbers: "The march's steps", "Empty-space tests", and
+/// under "Tried and dropped", prefetching, other tests and "a test for the first window".
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_group<T: Tally, const GATHER: bool>(
@@ -647,8 +532,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     let second = if c.layer2 != 0 { layers.second } else { None };
     // Without slabs or a second layer no sample has a known back ([`passes_behind`] is
     // `false`): every blocking sample decides, all lanes of a step at once, without the
-    // lane-by-lane loop (2.7% faster on the nave, 3.8% on the dragon, no change on the
-    // cathedral: median ratios, rep by rep in one process, when the lanes were rows of 16).
+    // lane-by-lane loop (up to 3.8% faster).
     let backs = second.is_some() || ssro::has_slabs(c);
     let splat = F32s::splat;
     let (zero, half) = (splat(0.0), splat(0.5));
@@ -708,8 +592,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     let mut i = 0u32;
     // The step of the next empty-space test: every WINDOW steps from the WINDOW-th, and
     // at once again after one that passed. Counted rather than found by `i % WINDOW` at
-    // every step: 2.9% fewer instructions in the cathedral's pass (callgrind), median
-    // per-rep ratios nave 0.98-1.00, dragon 0.94-0.98, cathedral 0.94-0.96 (both orders).
+    // every step: 2.9% fewer instructions, up to 6% faster.
     let mut next_test = if window.is_some() { WINDOW } else { u32::MAX };
     while i < ends {
         // Lanes past their last sample are done.
@@ -759,9 +642,8 @@ fn march_group<T: Tally, const GATHER: bool>(
         if live.to_bitmask() == 0 {
             break;
         }
-        // Reading ahead at the last step as well (no test of `i + 1 < ends`, the read
-        // unused) gave ratios 0.97-1.00, within noise, and would count reads that no
-        // sample uses.
+        // Reading ahead at the last step as well (no test of `i + 1 < ends`) was no
+        // faster, and would count reads that no sample uses.
         if i + 1 < ends {
             // Lanes past their last sample by then read too: the loop's head drops them.
             let f = fetch(i + 1, live);
@@ -932,9 +814,8 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// per product, and the test's two comparisons widened by a margin that covers the
 /// difference, so that every sample the exact test blocks passes the screen, and few
 /// others: on the nave 604,584 lanes pass it for 594,305 blocked, in 7% of the steps
-/// (121,591 of 1,654,129), and the exact test runs only on those steps (13%, 9% and 7%
-/// faster on the nave, cathedral and dragon than the exact test on every step: median
-/// ratios, rep by rep in one process, when the lanes were rows of 16).
+/// (121,591 of 1,654,129), and the exact test runs only on those steps (7-13% faster
+/// than the exact test on every step; PERFORMANCE.md, "The march's steps").
 ///
 /// The margin: the screen's pixel ray differs from the exact one by about `11 u |t|`
 /// (`u = 2^-24`, `t` the projection's `tx` or `ty`), so `w` differs by about
@@ -944,9 +825,6 @@ const SCREEN_LIMIT: f32 = 1e15;
 /// `|w| <= radius + e` and `n . w > cos_t |w| - 2 e` (and `z > 0`). Those two comparisons
 /// let a NaN through. Above [`SCREEN_LIMIT`] (where `|w|^2` could overflow in one computation
 /// and not in the other) every sample is let through.
-///
-/// The same two comparisons squared, without the square root, were no faster on the EPYC
-/// VM (dragon 1.02, nave 1.01, cathedral 1.00, median per-rep ratios).
 struct Screen {
     /// `u = x a + b` for texel column `x` (`2 tx / W`, `tx / W - tx`); `v` likewise.
     au: F32s,
@@ -1042,29 +920,10 @@ impl<'a> SkipWindow<'a> {
     /// per lane, for its samples `i..i + WINDOW`; `s` and `count` are the lanes' march
     /// origins and sample counts.
     ///
-    /// What a test costs: each made twice (the copy's result unused) made the pass 1.19 to
-    /// 1.27 times as long on the nave and cathedral, 1.09-1.11 on the dragon (median
-    /// per-rep ratios, both orders): some 110 cycles a test with its reads cached, and the
-    /// tests a fifth to a quarter of those passes. Its `min` and `max` without their NaN
-    /// checks (`fast_min`, `fast_max`: the same values for the finite boxes of the lanes
-    /// that read) gave 0.98-1.02, within noise. Group constants made once in
-    /// [`SkipWindow::new`] (the counts as floats, the tiles' length for the gather's
-    /// check) and the box's corners chosen by the signs of `d` rather than by `min` and
-    /// `max` were 1-2% slower (median per-rep ratios, both orders) and took 3% more
-    /// instructions in all under callgrind: the loop compiled differently beyond the
-    /// lines changed.
-    ///
-    /// The test depends on nothing the steps change, so its tiles can be read ahead. On
-    /// the AVX-512 EPYC VM (2026-12-21), where `perf` puts 16-19% of the pass's samples
-    /// on the instruction after this gather: the reads of each test that follows a
-    /// failed one made at the step before it gave ratios 0.98-1.02 (four runs of 21 reps,
-    /// both orders), within noise; the usual window's reads made beside the long one's
-    /// after a pass (wasted where the long one passes) were 5-15% slower. One read for
-    /// the whole group instead, of the tiles over the union of the reading lanes' boxes
-    /// (the gather only where that union spans more than [`SPAN`] tiles), took 1.0-1.4%
-    /// more group steps for its looser bound and was slower: 1.04-1.06 in one order,
-    /// 1.01-1.08 in the other (2026-12-21); the time samples' hot spot then moved to
-    /// the depths' lane reads.
+    /// A test costs about 110 cycles with its reads cached, a fifth to a quarter of the
+    /// pass on the nave and cathedral. Its tiles could be read ahead (it depends on
+    /// nothing the steps change), or once for the whole group; neither was faster
+    /// (PERFORMANCE.md, "Empty-space tests", "Dropped: other empty-space tests").
     #[inline]
     fn test(
         &self,
@@ -1112,8 +971,7 @@ impl<'a> SkipWindow<'a> {
         let behind = mq.simd_le(zero) & (zmin * mq).simd_lt(st.limit);
         let mut pass = read & (zmin.simd_eq(splat(f32::MAX)) | zmin.simd_gt(st.far) | behind);
         // The ball only where the plane left a lane that read: computed at every test,
-        // without the branch, the pass was 0-4% slower on the nave and the cathedral (the
-        // dragon, where the ball rarely passes, within noise).
+        // without the branch, the pass was up to 4% slower.
         let fail = read & !pass;
         if fail.to_bitmask() != 0 {
             pass |= fail & ball.region_outside(zmin, (lx, hx), (ly, hy));
@@ -1222,12 +1080,8 @@ fn block_xy(x0: u32, y0: u32) -> ([u32; LANES], [u32; LANES]) {
 /// by row, `stride` values a row: its [`BAND`] rows of [`BLOCK_W`] values each, read as
 /// rows. Panics where the block's last row does not fit in `data`.
 ///
-/// The set-up reads rows, not gathers: on the 2-core Xeon VM we measure on, a 16-lane
-/// `vgatherdps` costs 17-19 ns from L1 whatever its mask, 16 scalar reads put into a
-/// vector 23-26 ns. Against the six gathers this replaced, two binaries run alternately
-/// (6 pairs each): dragon faster in 5 (median ratio 0.94), nave in 5 (0.955), the
-/// cathedral mixed (0.99). Making these vectors in registers (`lanes_of`) rather than
-/// from arrays in memory changed nothing measurable on the EPYC VM (ratios 0.99-1.03).
+/// The set-up reads rows, not gathers: against the six gathers this replaced, the dragon
+/// took 0.94 of the time and the nave 0.955 (PERFORMANCE.md, "Set-up").
 #[inline(always)]
 fn block_values(data: &[f32], first: usize, stride: usize) -> F32s {
     let rows = block_rows(data, first, stride);
@@ -1286,11 +1140,9 @@ fn depth_ok(z: F32s) -> F32s {
 ///
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made. This set-up is
-/// about a sixth of the dragon's pass: 8.3 ms with every march cut off, 2.2 ms without
-/// the set-up either, of 37 ms (medians, one process). The start offsets' PCG hash done
-/// on the lanes (`u32x8`) instead of per lane gave no gain (ratios 0.99 to 1.00); with
-/// 16 lanes (`u32x16`, AVX-512 EPYC VM, 2026-12-21) neither: 1.01-1.04 in one order,
-/// 0.99-1.01 in the other.
+/// about a sixth of the dragon's pass. The start offsets' PCG hash is made per lane: on
+/// the lanes it gained nothing (PERFORMANCE.md, "Where the time goes", "Dropped:
+/// set-up").
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_starts<const PLANES: bool>(
@@ -1435,9 +1287,7 @@ mod gather {
     /// panics if one of those indices is out of bounds, as indexing does. The other
     /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
     /// `vgatherdps` after checking the indices at once. For the tiles of the empty-space
-    /// tests, lane reads as in `Texels::read` instead were within noise on the EPYC VMs:
-    /// with AVX2, ratios 0.95-1.01 (both orders); with AVX-512 and the depths read lane
-    /// by lane, 0.99-1.02 (four runs of 21 reps, both orders, 2026-12-21).
+    /// tests, lane reads as in `Texels::read` instead were within noise on the EPYC VMs.
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
@@ -1481,7 +1331,7 @@ mod gather {
     /// A `width x height` image stored row by row, checked once so that its reads
     /// ([`Texels::read`]) need no check of their own: made once per group of lanes, the
     /// checks left the march's step (with indices read as `u32`, which needs no sign
-    /// extension, 5% fewer instructions in the cathedral's pass under callgrind).
+    /// extension, 5% fewer instructions in the cathedral's pass).
     pub struct Texels<'a> {
         image: &'a [f32],
         width: I32s,
@@ -1522,32 +1372,10 @@ mod gather {
         /// [`Texels::new`]).
         ///
         /// With `GATHER` the values are one masked `vgatherdps` (AVX-512 or AVX2), else
-        /// they are read lane by lane ([`super::DepthReads`]). On the AMD EPYC VM (AVX2, no
-        /// AVX-512) we measured on before 2026-12-21, an 8-lane
-        /// `vgatherdps` from L1 costs about 15 ns, mask empty or not, and 8 scalar reads
-        /// into a vector about 7 ns (C probes); the pass was 2-5% faster with lane reads
-        /// (median per-rep CPU-time ratios, the two as const-generic instances alternated in
-        /// one process, both orders: dragon 0.96-0.98, nave 0.95-0.97, cathedral 0.95-0.96).
-        /// On the Xeon VM (AVX-512) the 16-lane gather was 7-13% faster than lane reads.
-        /// The index made in floats (`floor(y) width + floor(x)` by one multiply-add, exact
-        /// below 2^24 texels) instead of by an integer multiply was within noise on the EPYC
-        /// VM: ratios 0.96 to 1.05, the dragon's and the cathedral's sign flipping with the
-        /// order, the nave's 1.02 and 1.015. The eight indices stored and loaded back one
-        /// by one (forced through memory with `black_box`) instead of extracted from the
-        /// register were 1.01-1.05 times as slow (both orders, 2026-12-17); with 16 lanes on
-        /// the AVX-512 EPYC VM, 0.92-1.09, mostly above 1 (four runs of 21 reps, both
-        /// orders, 2026-12-21). Not tried: a row of a 4 x 4 block read as one 4-wide load
-        /// where its texels are consecutive, which is so in every row of 59%, 54% and 50%
-        /// of the lane-read steps of the nave, dragon and cathedral (counted 2026-12-21).
-        /// Nor a permute (`vpermi2ps`) of 8 texels loaded per block row: every reading
-        /// lane of a row lies within 8 texels of its first lane's (in the flat image) in
-        /// 66%, 60% and 57% of the steps, hardly more than within 4 (62%, 55%, 56%); my
-        /// reading is that a row's lanes straddle two image rows (their starts differ by
-        /// the jitter). A window of 16 x 8 texels holds all 16 lanes' texels in 86%, 77%
-        /// and 79% (counted the same day). Lanes inside the image but no longer marching
-        /// that read their own texel instead of index 0, so that the addresses do not
-        /// wait on the last step's verdicts, gave 0.97-1.01 in one order and 0.99-1.02 in
-        /// the other (2026-12-21).
+        /// they are read lane by lane ([`super::DepthReads`]). Other ways to make or read
+        /// the indices (in floats, through memory, off the live lanes) were no faster, and
+        /// wider loads would fit too few steps (PERFORMANCE.md, "A step's depths",
+        /// "Dropped: other reads and checks of a step").
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,

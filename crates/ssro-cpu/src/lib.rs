@@ -18,6 +18,9 @@
 //!
 //! Work is split by bands of rows so that both cores stay busy; buffers are flat and
 //! nothing is allocated per pixel.
+//!
+//! `PERFORMANCE.md`, beside this crate's `Cargo.toml`, keeps the measurements behind the
+//! SSRO pass's design and what was tried and dropped.
 
 mod bvh;
 pub mod hiz;
