@@ -27,6 +27,20 @@ fn every_shader_parses_and_validates() {
 }
 
 #[test]
+fn the_examples_shaders_parse_and_validate() {
+    // `examples/embed.rs` stands for a user's renderer, but its shader is checked too.
+    let src = include_str!("../examples/embed.wgsl");
+    let module = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("embed.wgsl:\n{}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("embed.wgsl does not validate:\n{}", e.emit_to_string(src)));
+}
+
+#[test]
 fn a_broken_shader_fails_validation() {
     // The check above can fail: one wrong type in the real SSRO module is caught.
     let src = shaders::module("ssro").replace("let len = length(w);", "let len = w;");
