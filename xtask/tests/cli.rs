@@ -170,6 +170,26 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         .take_while(|l| l.starts_with('|'))
         .count();
     assert_eq!(work_rows, json["cases"].as_array().unwrap().len(), "{md}");
+    // So has the table of targets, and the JSON says the same of each.
+    let target_rows: Vec<&str> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| case | reference / CPU SSRO (target"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(target_rows.len(), work_rows, "{md}");
+    for (row, case) in target_rows.iter().zip(json["cases"].as_array().unwrap()) {
+        let t = &case["targets"];
+        let ratio = case["speedup_vs_reference"].as_f64().unwrap();
+        assert_eq!(
+            t["reference_ratio_at_least_20x"].as_bool(),
+            Some(ratio >= 20.0)
+        );
+        let bound = case["ratio_to_bound"].as_f64().unwrap();
+        assert_eq!(t["within_2x_of_bound"].as_bool(), Some(bound <= 2.0));
+        let said = if bound <= 2.0 { "x: met" } else { "x: not met" };
+        assert!(row.contains(&format!("{bound:.2}{said}")), "{row}");
+    }
 }
 
 #[test]
