@@ -808,48 +808,46 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     table += "\nTargets, judged on this run: the reference at least 20 times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within 2x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under 0.1 ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above 1000 FPS.\n\n| case | reference / CPU SSRO (target >= 20x) | CPU / bound (target <= 2x) | GPU SSRO at 1280x1024, step 4 (target < 0.1 ms) | GPU frame, dragon at 1280x1024 (target > 1000 FPS) |\n|---|---|---|---|---|\n";
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
-        let to_reference = r.speedup_vs_reference >= 20.0;
-        let to_bound = r.cpu_ssro_ms.median / bound_ms_of(r) <= 2.0;
-        // A GPU target is judged only on a real GPU, and only where it applies.
-        let on_gpu = |applies: bool,
-                      s: &Option<Stat>,
-                      show: &dyn Fn(f64) -> String,
-                      ok: &dyn Fn(f64) -> bool| match (applies, s) {
-            (false, _) => ("-".to_owned(), None),
-            (true, None) => ("no GPU adapter".to_owned(), None),
-            (true, Some(s)) if !real_gpu => (
-                format!("{} on a CPU adapter: not judged", show(s.median)),
-                None,
-            ),
-            (true, Some(s)) => (
-                format!("{}: {}", show(s.median), met(ok(s.median))),
-                Some(ok(s.median)),
-            ),
-        };
+        let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
+        let (reference_ok, bound_ok) = (r.speedup_vs_reference >= 20.0, to_bound <= 2.0);
+        // A GPU target (a median under `limit_ms`) is judged only where it applies, and
+        // only on a real GPU.
+        let on_gpu =
+            |applies: bool, s: &Option<Stat>, limit_ms: f64, show: fn(f64) -> String| match (
+                applies, s,
+            ) {
+                (false, _) => ("-".to_owned(), None),
+                (true, None) => ("no GPU adapter".to_owned(), None),
+                (true, Some(s)) if !real_gpu => (
+                    format!("{} on a CPU adapter: not judged", show(s.median)),
+                    None,
+                ),
+                (true, Some(s)) => {
+                    let ok = s.median < limit_ms;
+                    (format!("{}: {}", show(s.median), met(ok)), Some(ok))
+                }
+            };
         let paper_size = (r.width, r.height) == (1280, 1024);
-        let (ssro_text, ssro_ok) = on_gpu(
-            paper_size && r.step_px == 4.0,
-            &r.gpu_ssro_ms,
-            &|ms| format!("{ms:.3} ms"),
-            &|ms| ms < 0.1,
-        );
+        let (ssro_text, ssro_ok) =
+            on_gpu(paper_size && r.step_px == 4.0, &r.gpu_ssro_ms, 0.1, |ms| {
+                format!("{ms:.3} ms")
+            });
         let (frame_text, frame_ok) = on_gpu(
             paper_size && r.case == "dragon",
             &r.gpu_frame_ms,
-            &|ms| format!("{:.0} FPS", 1e3 / ms),
-            &|ms| ms < 1.0,
+            1.0,
+            |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
-            "| {} | {:.2}x: {} | {:.2}x: {} | {ssro_text} | {frame_text} |\n",
+            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {ssro_text} | {frame_text} |\n",
             r.case,
             r.speedup_vs_reference,
-            met(to_reference),
-            r.cpu_ssro_ms.median / bound_ms_of(r),
-            met(to_bound),
+            met(reference_ok),
+            met(bound_ok),
         );
         j["targets"] = json!({
-            "reference_ratio_at_least_20x": to_reference,
-            "within_2x_of_bound": to_bound,
+            "reference_ratio_at_least_20x": reference_ok,
+            "within_2x_of_bound": bound_ok,
             "gpu_ssro_under_0_1_ms": ssro_ok,
             "gpu_dragon_frame_over_1000_fps": frame_ok,
             "real_gpu": real_gpu,

@@ -11,7 +11,8 @@
 //! world-space normals in `Rgba16Float`. The SSRO pass is made once from that device,
 //! reads those two textures as they are, and records into the same command encoder
 //! right after the raster. Its output, one `R32Float` texture of visibility, would
-//! normally feed your composite. Here it is read back, checked where the answer is
+//! normally feed your composite. Here it is read back (`ssro_gpu::read_texture_with`,
+//! which takes any device and queue), checked where the answer is
 //! plain (the floor just in front of the wall is occluded, the floor near the eye is
 //! not), and written as a grey PNG: white visible, black occluded, grey no surface.
 //!
@@ -120,12 +121,10 @@ fn main() -> Result<()> {
         &constants,
         &decode,
     )?;
-    let readback = Readback::record(&device, &mut encoder, &visibility);
     queue.submit([encoder.finish()]);
-    let codes: Vec<u8> = readback
-        .floats(&device)?
-        .iter()
-        .map(|v| (v * 255.0).round() as u8)
+    let codes: Vec<u8> = ssro_gpu::read_texture_with(&device, &queue, &visibility, 4)?
+        .chunks_exact(4)
+        .map(|b| (f32::from_le_bytes(b.try_into().unwrap()) * 255.0).round() as u8)
         .collect();
 
     // What a reflection there sees, where the answer is plain.
@@ -297,61 +296,5 @@ impl Raster {
         pass.set_bind_group(0, &self.group, &[]);
         pass.set_vertex_buffer(0, self.vertices.slice(..));
         pass.draw(0..self.count, 0..1);
-    }
-}
-
-/// A copy of an `R32Float` texture into a buffer the CPU can map, recorded in the frame's
-/// encoder (rows padded to wgpu's copy alignment).
-struct Readback {
-    buffer: wgpu::Buffer,
-    padded: u32,
-}
-
-impl Readback {
-    fn record(
-        device: &wgpu::Device,
-        encoder: &mut wgpu::CommandEncoder,
-        tex: &wgpu::Texture,
-    ) -> Self {
-        let padded = (WIDTH * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("read-back"),
-            size: (padded * HEIGHT) as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
-        encoder.copy_texture_to_buffer(
-            tex.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(HEIGHT),
-                },
-            },
-            tex.size(),
-        );
-        Readback { buffer, padded }
-    }
-
-    /// Waits for the GPU and returns the texture's values, row by row.
-    fn floats(&self, device: &wgpu::Device) -> Result<Vec<f32>> {
-        let slice = self.buffer.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        device.poll(wgpu::PollType::wait_indefinitely())?;
-        rx.recv()??;
-        let data = slice.get_mapped_range()?;
-        let floats = (0..HEIGHT as usize)
-            .flat_map(|y| {
-                let row = &data[y * self.padded as usize..][..WIDTH as usize * 4];
-                bytemuck::cast_slice::<u8, f32>(row).to_vec()
-            })
-            .collect();
-        Ok(floats)
     }
 }

@@ -42,4 +42,4 @@ pub use ssro::{
     ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroInputs, SsroPass,
     VISIBILITY_FORMAT,
 };
-pub use textures::{read_texture, UploadedGBuffer};
+pub use textures::{read_texture, read_texture_with, UploadedGBuffer};

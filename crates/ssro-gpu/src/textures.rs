@@ -54,17 +54,28 @@ pub fn read_texture(
     tex: &wgpu::Texture,
     bytes_per_pixel: u32,
 ) -> Result<Vec<u8>> {
+    read_texture_with(&ctx.device, &ctx.queue, tex, bytes_per_pixel)
+}
+
+/// [`read_texture`] on any device and queue, such as a renderer's own: submits the copy
+/// after the work already submitted and waits for it. The texture needs `COPY_SRC`.
+pub fn read_texture_with(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    tex: &wgpu::Texture,
+    bytes_per_pixel: u32,
+) -> Result<Vec<u8>> {
     let size = tex.size();
     let row = size.width * bytes_per_pixel;
     let padded =
         row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("read-back"),
         size: padded as u64 * size.height as u64,
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    let mut enc = device.create_command_encoder(&Default::default());
     enc.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
             texture: tex,
@@ -82,12 +93,12 @@ pub fn read_texture(
         },
         size,
     );
-    ctx.queue.submit([enc.finish()]);
+    queue.submit([enc.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
     buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
         let _ = tx.send(r);
     });
-    ctx.wait()?;
+    crate::context::wait_for(device)?;
     rx.recv()
         .map_err(|e| GpuError::Readback(e.to_string()))?
         .map_err(|e| GpuError::Readback(e.to_string()))?;

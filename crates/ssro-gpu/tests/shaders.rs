@@ -7,15 +7,19 @@ use ssro_core::SsroConstants;
 use ssro_gpu::{shaders, InputDecode};
 
 fn parse(name: &str) -> (naga::Module, naga::valid::ModuleInfo) {
-    let src = shaders::module(name);
-    let module = naga::front::wgsl::parse_str(&src)
-        .unwrap_or_else(|e| panic!("{name}.wgsl:\n{}", e.emit_to_string(&src)));
+    parse_source(name, &shaders::module(name))
+}
+
+/// Parses and validates the WGSL `src` of `name.wgsl`, panicking with naga's message.
+fn parse_source(name: &str, src: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("{name}.wgsl:\n{}", e.emit_to_string(src)));
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::empty(),
     )
     .validate(&module)
-    .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(&src)));
+    .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(src)));
     (module, info)
 }
 
@@ -29,15 +33,7 @@ fn every_shader_parses_and_validates() {
 #[test]
 fn the_examples_shaders_parse_and_validate() {
     // `examples/embed.rs` stands for a user's renderer, but its shader is checked too.
-    let src = include_str!("../examples/embed.wgsl");
-    let module = naga::front::wgsl::parse_str(src)
-        .unwrap_or_else(|e| panic!("embed.wgsl:\n{}", e.emit_to_string(src)));
-    naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::empty(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| panic!("embed.wgsl does not validate:\n{}", e.emit_to_string(src)));
+    parse_source("embed", include_str!("../examples/embed.wgsl"));
 }
 
 #[test]
