@@ -234,6 +234,8 @@ pub fn composite(
     let proj = camera.projection();
     let to_world = camera.view_to_world_rotation();
     let w = g.width as usize;
+    // Borrowed, not cloned per pixel: a clone allocates the material's name.
+    let fallback = Material::default();
     let mut out = vec![Vec3::ZERO; g.len()];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
         for (x, px) in row.iter_mut().enumerate() {
@@ -243,10 +245,7 @@ pub fn composite(
                 *px = env.sample((to_world * eye_dir).normalize());
                 continue;
             }
-            let m = materials
-                .get(g.material[i] as usize)
-                .cloned()
-                .unwrap_or_default();
+            let m = materials.get(g.material[i] as usize).unwrap_or(&fallback);
             let p = reconstruct(x as u32, y as u32, g.depth[i], &proj);
             let n = g.normal[i].normalize();
             let r = ssro::reflection_dir(p, n);
