@@ -801,15 +801,24 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             pct(r.pass_long_windows_skipped, r.pass_long_window_tests),
         );
     }
-    // Issue 5's targets, each judged on this run's numbers.
+    // Issue 5's targets, each judged on this run's numbers: the reference's time over the
+    // CPU pass's at least this, the CPU pass's over the bound at most this, and on a real
+    // GPU the SSRO pass (1280x1024, step 4) and the dragon's whole frame under these.
+    const REFERENCE_RATIO: f64 = 20.0;
+    const BOUND_RATIO: f64 = 2.0;
+    const GPU_SSRO_MS: f64 = 0.1;
+    const GPU_FRAME_FPS: f64 = 1000.0;
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += "\nTargets, judged on this run: the reference at least 20 times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within 2x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under 0.1 ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above 1000 FPS.\n\n| case | reference / CPU SSRO (target >= 20x) | CPU / bound (target <= 2x) | GPU SSRO at 1280x1024, step 4 (target < 0.1 ms) | GPU frame, dragon at 1280x1024 (target > 1000 FPS) |\n|---|---|---|---|---|\n";
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
-        let (reference_ok, bound_ok) = (r.speedup_vs_reference >= 20.0, to_bound <= 2.0);
+        let (reference_ok, bound_ok) = (
+            r.speedup_vs_reference >= REFERENCE_RATIO,
+            to_bound <= BOUND_RATIO,
+        );
         // A GPU target (a median under `limit_ms`) is judged only where it applies, and
         // only on a real GPU.
         let on_gpu =
@@ -828,14 +837,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 }
             };
         let paper_size = (r.width, r.height) == (1280, 1024);
-        let (ssro_text, ssro_ok) =
-            on_gpu(paper_size && r.step_px == 4.0, &r.gpu_ssro_ms, 0.1, |ms| {
-                format!("{ms:.3} ms")
-            });
+        let (ssro_text, ssro_ok) = on_gpu(
+            paper_size && r.step_px == 4.0,
+            &r.gpu_ssro_ms,
+            GPU_SSRO_MS,
+            |ms| format!("{ms:.3} ms"),
+        );
         let (frame_text, frame_ok) = on_gpu(
             paper_size && r.case == "dragon",
             &r.gpu_frame_ms,
-            1.0,
+            1e3 / GPU_FRAME_FPS,
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
