@@ -802,8 +802,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     // Issue 5's targets, each judged on this run's numbers: the reference's time over the
-    // CPU pass's at least this, the CPU pass's over the bound at most this, and on a real
-    // GPU the SSRO pass (1280x1024, step 4) and the dragon's whole frame under these.
+    // CPU pass's at least REFERENCE_RATIO, the CPU pass's over the bound at most
+    // BOUND_RATIO, and on a real GPU the SSRO pass (1280x1024, step 4) under GPU_SSRO_MS
+    // and the dragon's whole frame above GPU_FRAME_FPS.
     const REFERENCE_RATIO: f64 = 20.0;
     const BOUND_RATIO: f64 = 2.0;
     const GPU_SSRO_MS: f64 = 0.1;
