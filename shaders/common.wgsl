@@ -219,17 +219,30 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         sb = skip_ball(p, c.radius, lines);
     }
     var i = 0u;
+    // Whether the last test let its samples be skipped: then the next tries the long
+    // window first, and the usual one where that fails, as ssro_cpu::lanes does.
+    var chained = false;
     loop {
         if (i >= count) {
             break;
         }
         if (sp.valid && i >= SKIP_WINDOW && i % SKIP_WINDOW == 0u) {
-            let k = skip_window(s, d, j, i, count, sp, sb, lines, c);
+            var k = SKIP_NONE;
+            var n = SKIP_WINDOW;
+            if (chained && long_tiles()) {
+                k = skip_window(s, d, j, i, count, SKIP_LONG_WINDOW, long_table(), sp, sb, lines, c);
+                n = SKIP_LONG_WINDOW;
+            }
+            if (k == SKIP_NONE) {
+                k = skip_window(s, d, j, i, count, SKIP_WINDOW, window_table(), sp, sb, lines, c);
+                n = SKIP_WINDOW;
+            }
+            chained = k != SKIP_NONE;
             if (k == SKIP_LEAVES) {
                 break;
             }
             if (k == SKIP_TAKEN) {
-                i += SKIP_WINDOW - 1u;
+                i += n - 1u;
                 continue;
             }
         }
@@ -296,11 +309,22 @@ const EDGE_CLAMP: u32 = 2u;
 
 // ssro_core::ssro::SKIP_* and the results of skip_window.
 const SKIP_WINDOW: u32 = 8u;
+const SKIP_LONG_WINDOW: u32 = 16u;
 const SKIP_TILE_SPAN: u32 = 5u;
 const SKIP_SIN: f32 = 0.0019999987;
 const SKIP_COS: f32 = 0.999998;
 const SKIP_FAR_MARGIN: f32 = 1e-5;
-// Samples i..i + SKIP_WINDOW: tested; skipped; skipped, and the march leaves the image.
+// One table of ssro_cpu::hiz::MinDepthTiles in the SSRO pass's `tiles`, from `offset`:
+// for tiles of 2^shift texels and every run of a x b of them (a, b in 1..=SKIP_TILE_SPAN)
+// from tile (tx, ty), the nearest depth over the run (F32_MAX where none has a surface),
+// at offset + ((a - 1) SKIP_TILE_SPAN + b - 1) plane + ty tiles_w + tx.
+struct TileTable {
+    shift: u32,
+    tiles_w: u32,
+    tiles_h: u32,
+    offset: u32,
+}
+// A window's samples: tested; skipped; skipped, and the march leaves the image.
 const SKIP_NONE: u32 = 0u;
 const SKIP_TAKEN: u32 = 1u;
 const SKIP_LEAVES: u32 = 2u;

@@ -44,7 +44,19 @@ fn skip_tiles() -> bool {
     return false;
 }
 
-fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
+fn long_tiles() -> bool {
+    return false;
+}
+
+fn window_table() -> TileTable {
+    return TileTable(0u, 0u, 0u, 0u);
+}
+
+fn long_table() -> TileTable {
+    return TileTable(0u, 0u, 0u, 0u);
+}
+
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, samples: u32, tt: TileTable, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
     return SKIP_NONE;
 }
 

@@ -33,16 +33,18 @@ struct InputDecode {
 // The second depth layer (linear, 0 = none); a 1x1 stand-in when c.layer2 is 0.
 @group(0) @binding(5) var depth2_tex: texture_2d<f32>;
 
-// ssro_cpu::hiz::MinDepthTiles: for tiles of 2^shift texels and every run of a x b of
-// them (a, b in 1..=SKIP_TILE_SPAN) from tile (tx, ty), the nearest depth over the run
-// (F32_MAX where none has a surface), at ((a - 1) SKIP_TILE_SPAN + b - 1) plane
-// + ty tiles_w + tx. Built by tiles_base and tiles_runs before ssro_main reads them.
+// The tables (TileTable, in common.wgsl), as ssro_cpu::lanes::SkipTiles: `window` holds windows of SKIP_WINDOW
+// samples, `long` windows of SKIP_LONG_WINDOW. Built by tiles_base and tiles_runs before
+// ssro_main reads them.
 struct SkipTiles {
     // 0: no tiles, no skip.
     enabled: u32,
-    shift: u32,
-    tiles_w: u32,
-    tiles_h: u32,
+    // 0: no long table (its tiles would be too large for the step).
+    long_enabled: u32,
+    _pad0: u32,
+    _pad1: u32,
+    window: TileTable,
+    long: TileTable,
 }
 @group(0) @binding(6) var<storage, read_write> tiles: array<f32>;
 @group(0) @binding(7) var<uniform> skip: SkipTiles;
@@ -106,6 +108,18 @@ fn skip_tiles() -> bool {
     return skip.enabled != 0u;
 }
 
+fn long_tiles() -> bool {
+    return skip.long_enabled != 0u;
+}
+
+fn window_table() -> TileTable {
+    return skip.window;
+}
+
+fn long_table() -> TileTable {
+    return skip.long;
+}
+
 fn surface_or_max(z: f32) -> f32 {
     if (z > NO_SURFACE) {
         return z;
@@ -113,13 +127,22 @@ fn surface_or_max(z: f32) -> f32 {
     return F32_MAX;
 }
 
-// Plane (1, 1): each tile's own nearest depth.
+// The table that dispatch layer z builds: 0 the usual windows', 1 the long ones'.
+fn tile_table(z: u32) -> TileTable {
+    if (z == 0u) {
+        return skip.window;
+    }
+    return skip.long;
+}
+
+// Plane (1, 1) of table id.z: each tile's own nearest depth.
 @compute @workgroup_size(8, 8)
 fn tiles_base(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= skip.tiles_w || id.y >= skip.tiles_h) {
+    let tt = tile_table(id.z);
+    if ((id.z == 1u && !long_tiles()) || id.x >= tt.tiles_w || id.y >= tt.tiles_h) {
         return;
     }
-    let t = 1u << skip.shift;
+    let t = 1u << tt.shift;
     let x1 = min((id.x + 1u) * t, c.width);
     let y1 = min((id.y + 1u) * t, c.height);
     var m = F32_MAX;
@@ -128,16 +151,17 @@ fn tiles_base(@builtin(global_invocation_id) id: vec3<u32>) {
             m = min(m, surface_or_max(load_depth(x, y)));
         }
     }
-    tiles[id.y * skip.tiles_w + id.x] = m;
+    tiles[tt.offset + id.y * tt.tiles_w + id.x] = m;
 }
 
-// The other planes, from plane (1, 1); runs that would leave the image are clamped to
-// it (no box in the image reads them), as on the CPU.
+// The other planes of table id.z, from its plane (1, 1); runs that would leave the
+// image are clamped to it (no box in the image reads them), as on the CPU.
 @compute @workgroup_size(8, 8)
 fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
-    let tw = skip.tiles_w;
-    let th = skip.tiles_h;
-    if (id.x >= tw || id.y >= th) {
+    let tt = tile_table(id.z);
+    let tw = tt.tiles_w;
+    let th = tt.tiles_h;
+    if ((id.z == 1u && !long_tiles()) || id.x >= tw || id.y >= th) {
         return;
     }
     let plane = tw * th;
@@ -146,23 +170,23 @@ fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
         let row = min(id.y + b, th - 1u);
         var run = F32_MAX;
         for (var a = 0u; a < SKIP_TILE_SPAN; a++) {
-            run = min(run, tiles[row * tw + min(id.x + a, tw - 1u)]);
+            run = min(run, tiles[tt.offset + row * tw + min(id.x + a, tw - 1u)]);
             acc[a] = min(acc[a], run);
             if (a > 0u || b > 0u) {
-                tiles[(a * SKIP_TILE_SPAN + b) * plane + id.y * tw + id.x] = acc[a];
+                tiles[tt.offset + (a * SKIP_TILE_SPAN + b) * plane + id.y * tw + id.x] = acc[a];
             }
         }
     }
 }
 
 // ssro_cpu::lanes::SkipWindow::test for one march: whether none of samples
-// i..i + SKIP_WINDOW (those below count) can block, by the tiles that hold their texels'
-// box, widened by a texel on every side (a compiler may fuse the march's and this
-// position's multiply-adds differently), and whether the last of them is outside the
-// image. Called only where skip_tiles() holds.
-fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
+// i..i + samples (those below count) can block, by the tiles of table `tt` that hold
+// their texels' box, widened by a texel on every side (a compiler may fuse the march's
+// and this position's multiply-adds differently), and whether the last of them is
+// outside the image. Called only where skip_tiles() holds.
+fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, samples: u32, tt: TileTable, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
     let first = f32(i);
-    let last = min(first + f32(SKIP_WINDOW - 1u), f32(count) - 1.0);
+    let last = min(first + f32(samples - 1u), f32(count) - 1.0);
     let a = floor(s + (first + j) * c.step_px * d);
     let b = floor(s + (last + j) * c.step_px * d);
     let size = vec2<f32>(f32(c.width), f32(c.height));
@@ -171,13 +195,13 @@ fn skip_window(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, count: u32, sp: SkipP
     if (!(lo.x <= hi.x && lo.y <= hi.y)) {
         return SKIP_NONE;
     }
-    let lt = vec2<u32>(lo) >> vec2<u32>(skip.shift);
-    let span = (vec2<u32>(hi) >> vec2<u32>(skip.shift)) - lt;
+    let lt = vec2<u32>(lo) >> vec2<u32>(tt.shift);
+    let span = (vec2<u32>(hi) >> vec2<u32>(tt.shift)) - lt;
     if (span.x >= SKIP_TILE_SPAN || span.y >= SKIP_TILE_SPAN) {
         return SKIP_NONE;
     }
-    let plane = skip.tiles_w * skip.tiles_h;
-    let zmin = tiles[(span.x * SKIP_TILE_SPAN + span.y) * plane + lt.y * skip.tiles_w + lt.x];
+    let plane = tt.tiles_w * tt.tiles_h;
+    let zmin = tiles[tt.offset + (span.x * SKIP_TILE_SPAN + span.y) * plane + lt.y * tt.tiles_w + lt.x];
     let proj = constants_projection(c);
     // Low and high pixel rays over the box: v falls as the row grows.
     let low = pixel_center_ndc(u32(lo.x), u32(hi.y), proj);

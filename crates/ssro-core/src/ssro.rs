@@ -532,6 +532,12 @@ pub const SKIP_FAR_MARGIN: f32 = 1e-5;
 /// windows of 16 no faster (nave and cathedral).
 pub const SKIP_WINDOW: u32 = 8;
 
+/// Samples of the test that follows one that passed, in the CPU's lanes and in the GPU
+/// pass: twice [`SKIP_WINDOW`], on min-depth tiles sized for that many; where it fails,
+/// the [`SKIP_WINDOW`] test follows at once. Empty space comes in long runs: on the CPU,
+/// against [`SKIP_WINDOW`] tests alone, the nave took 0.91 of the time.
+pub const SKIP_LONG_WINDOW: u32 = 2 * SKIP_WINDOW;
+
 /// The most min-depth tiles, along either axis, of a box that one read bounds: the
 /// tiles hold the nearest depth over every run of up to `SKIP_TILE_SPAN` x
 /// `SKIP_TILE_SPAN` tiles.

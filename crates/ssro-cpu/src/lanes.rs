@@ -131,7 +131,7 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 /// for it ([`SkipTiles::long`]); where it fails, the [`WINDOW`] test follows at once.
 /// Empty space comes in long runs: against [`WINDOW`] tests alone the nave took 0.91 of
 /// the time, the cathedral 0.94-0.96 (PERFORMANCE.md, "Empty-space tests").
-pub const LONG_WINDOW: u32 = 2 * WINDOW;
+pub const LONG_WINDOW: u32 = ssro::SKIP_LONG_WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX they are inserted in
 /// registers (with AVX-512 two halves of eight, then joined): going through memory

@@ -129,24 +129,58 @@ pub struct SsroInputs<'a> {
     pub depth2: Option<&'a wgpu::TextureView>,
 }
 
-/// GPU twin of `struct SkipTiles` in `shaders/ssro.wgsl`: the min-depth tiles' layout.
+/// GPU twin of `struct TileTable` in `shaders/common.wgsl`: one table of min-depth
+/// tiles (as `ssro_cpu::hiz::MinDepthTiles`) in the tiles buffer, from `offset` floats.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+struct TileTable {
+    shift: u32,
+    tiles_w: u32,
+    tiles_h: u32,
+    offset: u32,
+}
+
+impl TileTable {
+    /// Tiles of `2^shift` px over a `width x height` image, from `offset` floats.
+    fn new(width: u32, height: u32, shift: u32, offset: u32) -> Self {
+        TileTable {
+            shift,
+            tiles_w: width.div_ceil(1 << shift),
+            tiles_h: height.div_ceil(1 << shift),
+            offset,
+        }
+    }
+
+    /// Floats the table holds: one plane per run size.
+    fn floats(&self) -> u64 {
+        let span = ssro_core::ssro::SKIP_TILE_SPAN as u64;
+        self.tiles_w as u64 * self.tiles_h as u64 * span * span
+    }
+}
+
+/// GPU twin of `struct SkipTiles` in `shaders/ssro.wgsl`: the tables of the usual windows
+/// and of the long ones, as `ssro_cpu::lanes::SkipTiles`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 struct SkipTiles {
     enabled: u32,
-    shift: u32,
-    tiles_w: u32,
-    tiles_h: u32,
+    long_enabled: u32,
+    _pad: [u32; 2],
+    window: TileTable,
+    long: TileTable,
 }
 
-const _: () = assert!(std::mem::size_of::<SkipTiles>() == 16);
+const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 
 /// The SSRO compute pipeline, made once per device and reused for every frame and size.
 ///
 /// Like the CPU pass, it skips runs of samples that cannot block: two small dispatches
 /// before the march build min-depth tiles (as `ssro_cpu::hiz::MinDepthTiles`) into a
 /// buffer the pass keeps, and every `ssro::SKIP_WINDOW`th sample a march reads one of
-/// them. The results are the same; `skip_empty = false` marches every sample.
+/// them. After a test that passed, the next tries `ssro::SKIP_LONG_WINDOW` samples first,
+/// on a second table sized for them (on lavapipe 0.79-0.85 of the time without on the
+/// nave at 1280x1024, 0.86-0.91 on the cathedral, 0.93-1.02 on the dragon). The results
+/// are the same; `skip_empty = false` marches every sample.
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
     tiles_base: wgpu::ComputePipeline,
@@ -255,20 +289,24 @@ impl SsroPass {
             );
         }
         let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
-        // The tiles for this step, where the march can skip (as the CPU pass decides).
-        let shift = ssro_core::ssro::skip_tile_shift_for_step(constants.step_px)
+        // The tiles for this step, where the march can skip, and those of the long
+        // windows where the step allows them (as the CPU pass decides).
+        use ssro_core::ssro::{skip_span, skip_tile_shift, skip_tile_shift_for_step};
+        let step = constants.step_px;
+        let shift = skip_tile_shift_for_step(step)
             .filter(|_| self.skip_empty && constants.edge == ssro_core::ssro::EDGE_VISIBLE);
-        let span = ssro_core::ssro::SKIP_TILE_SPAN as u64;
-        let mut skip = match shift {
-            Some(shift) => SkipTiles {
-                enabled: 1,
-                shift,
-                tiles_w: constants.width.div_ceil(1 << shift),
-                tiles_h: constants.height.div_ceil(1 << shift),
-            },
-            None => SkipTiles::zeroed(),
-        };
-        let mut floats = skip.tiles_w as u64 * skip.tiles_h as u64 * span * span;
+        let (w, h) = (constants.width, constants.height);
+        let mut skip = SkipTiles::zeroed();
+        if let Some(shift) = shift {
+            skip.enabled = 1;
+            skip.window = TileTable::new(w, h, shift, 0);
+            let long = skip_tile_shift(skip_span(ssro_core::ssro::SKIP_LONG_WINDOW, step));
+            if let (Some(s), Ok(offset)) = (long, u32::try_from(skip.window.floats())) {
+                skip.long_enabled = 1;
+                skip.long = TileTable::new(w, h, s, offset);
+            }
+        }
+        let mut floats = skip.window.floats() + skip.long.floats();
         if floats * 4 > device.limits().max_storage_buffer_binding_size {
             // Tiles too large for one binding (images of some 10k x 10k and more): no skip.
             (skip, floats) = (SkipTiles::zeroed(), 0);
@@ -350,9 +388,14 @@ impl SsroPass {
         });
         pass.set_bind_group(0, &bind_group, &[]);
         if skip.enabled != 0 {
+            // Layer z of each dispatch builds table z: the usual windows', then the long.
+            let (tw, th) = (
+                skip.window.tiles_w.max(skip.long.tiles_w),
+                skip.window.tiles_h.max(skip.long.tiles_h),
+            );
             for p in [&self.tiles_base, &self.tiles_runs] {
                 pass.set_pipeline(p);
-                pass.dispatch_workgroups(skip.tiles_w.div_ceil(8), skip.tiles_h.div_ceil(8), 1);
+                pass.dispatch_workgroups(tw.div_ceil(8), th.div_ceil(8), 1 + skip.long_enabled);
             }
         }
         pass.set_pipeline(&self.pipeline);

@@ -193,6 +193,7 @@ fn the_skip_constants_and_tile_layout_are_the_cores() {
     let (module, _) = parse("ssro");
     for (name, rust) in [
         ("SKIP_WINDOW", ssro::SKIP_WINDOW as f64),
+        ("SKIP_LONG_WINDOW", ssro::SKIP_LONG_WINDOW as f64),
         ("SKIP_TILE_SPAN", ssro::SKIP_TILE_SPAN as f64),
         ("SKIP_SIN", ssro::SKIP_SIN as f64),
         ("SKIP_COS", ssro::SKIP_COS as f64),
@@ -203,13 +204,36 @@ fn the_skip_constants_and_tile_layout_are_the_cores() {
     ] {
         assert_eq!(constant(&module, name), rust, "{name}");
     }
-    // The uniform the Rust side writes as four u32s in this order.
-    let (members, size) = layout(&module, "SkipTiles");
-    let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
-    assert_eq!(names, ["enabled", "shift", "tiles_w", "tiles_h"]);
-    assert_eq!(
-        members.iter().map(|m| m.1).collect::<Vec<_>>(),
-        [0, 4, 8, 12]
-    );
-    assert_eq!(size, 16);
+    // The uniform the Rust side writes (`SkipTiles` in ssro-gpu's ssro.rs): two flags,
+    // padding, then two tables of four u32s each, in this order.
+    for (name, want, bytes) in [
+        (
+            "SkipTiles",
+            &[
+                "enabled",
+                "long_enabled",
+                "_pad0",
+                "_pad1",
+                "window",
+                "long",
+            ][..],
+            48,
+        ),
+        (
+            "TileTable",
+            &["shift", "tiles_w", "tiles_h", "offset"][..],
+            16,
+        ),
+    ] {
+        let (members, size) = layout(&module, name);
+        let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names, want, "{name}");
+        let offsets: Vec<u32> = members.iter().map(|m| m.1).collect();
+        let packed: Vec<u32> = match name {
+            "SkipTiles" => vec![0, 4, 8, 12, 16, 32],
+            _ => vec![0, 4, 8, 12],
+        };
+        assert_eq!(offsets, packed, "{name}");
+        assert_eq!(size, bytes, "{name}");
+    }
 }
