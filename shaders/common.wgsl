@@ -208,7 +208,8 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let j = start_offset(x, y, c);
     let count = march_limit(p, q, d, j, c);
     // ssro_cpu::lanes: every SKIP_WINDOW-th sample a pass with min-depth tiles may skip
-    // the next SKIP_WINDOW, which cannot block (the same results).
+    // the next SKIP_WINDOW (SKIP_LONG_WINDOW after a skip), which cannot block (the
+    // same results).
     var sp = SkipPlane(vec3<f32>(0.0), 0.0, 0.0, false);
     var sb = SkipBall(0.0, 0.0, 0.0, 0.0);
     // Made only where the tiles are: passes without them are spared its divisions.
