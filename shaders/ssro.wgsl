@@ -130,9 +130,9 @@ fn surface_or_max(z: f32) -> f32 {
 // The table that dispatch layer z builds: 0 the usual windows', 1 the long ones'.
 fn tile_table(z: u32) -> TileTable {
     if (z == 0u) {
-        return skip.window;
+        return window_table();
     }
-    return skip.long;
+    return long_table();
 }
 
 // Plane (1, 1) of table id.z: each tile's own nearest depth.

@@ -534,8 +534,8 @@ pub const SKIP_WINDOW: u32 = 8;
 
 /// Samples of the test that follows one that passed, in the CPU's lanes and in the GPU
 /// pass: twice [`SKIP_WINDOW`], on min-depth tiles sized for that many; where it fails,
-/// the [`SKIP_WINDOW`] test follows at once. Empty space comes in long runs: on the CPU,
-/// against [`SKIP_WINDOW`] tests alone, the nave took 0.91 of the time.
+/// the [`SKIP_WINDOW`] test follows at once. Empty space comes in long runs (the
+/// measurements: `crates/ssro-cpu/PERFORMANCE.md` for the CPU, `SsroPass` for the GPU).
 pub const SKIP_LONG_WINDOW: u32 = 2 * SKIP_WINDOW;
 
 /// The most min-depth tiles, along either axis, of a box that one read bounds: the
@@ -586,6 +586,12 @@ pub fn skip_tile_shift(span: u32) -> Option<u32> {
 /// `None` where the step is too long for any.
 pub fn skip_tile_shift_for_step(step_px: f32) -> Option<u32> {
     skip_tile_shift(skip_window_span(step_px))
+}
+
+/// [`skip_tile_shift_for_step`] for the long windows ([`SKIP_LONG_WINDOW`] samples), as
+/// both backends build their second table; `None` where the step is too long for it.
+pub fn skip_long_tile_shift_for_step(step_px: f32) -> Option<u32> {
+    skip_tile_shift(skip_span(SKIP_LONG_WINDOW, step_px))
 }
 
 /// A half-space that holds every sample the blocked test of one pixel can block, and a

@@ -10,7 +10,7 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_band, DepthReads, SkipTiles, Tally, LONG_WINDOW};
+use crate::lanes::{visibility_band, DepthReads, SkipTiles, Tally};
 use crate::SceneBvh;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
@@ -167,8 +167,7 @@ impl CpuSsro {
         let hiz = match ssro::skip_tile_shift_for_step(constants.step_px) {
             Some(shift) if self.skip_empty => {
                 self.hiz.build(&g.depth, g.width, g.height, shift);
-                let span = ssro::skip_span(LONG_WINDOW, constants.step_px);
-                let long = ssro::skip_tile_shift(span).map(|shift| {
+                let long = ssro::skip_long_tile_shift_for_step(constants.step_px).map(|shift| {
                     self.hiz_long.build(&g.depth, g.width, g.height, shift);
                     &self.hiz_long
                 });

@@ -483,7 +483,9 @@ fn the_tiles_minimum_is_never_above_the_true_minimum_and_storage_is_reused() {
         // The long windows' tiles likewise.
         let long = ssro::skip_span(LONG_WINDOW, step);
         assert!(long > span, "step {step}");
-        for (span, shift) in [(span, shift), (long, ssro::skip_tile_shift(long).unwrap())] {
+        let long_shift = ssro::skip_tile_shift(long).unwrap();
+        assert_eq!(ssro::skip_long_tile_shift_for_step(step), Some(long_shift));
+        for (span, shift) in [(span, shift), (long, long_shift)] {
             assert!(most_tiles(span, shift) <= SPAN, "step {step}: span {span}");
             assert!(
                 shift == min_shift || most_tiles(span, shift - 1) > SPAN,

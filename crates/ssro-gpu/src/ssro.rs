@@ -178,7 +178,7 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 /// before the march build min-depth tiles (as `ssro_cpu::hiz::MinDepthTiles`) into a
 /// buffer the pass keeps, and every `ssro::SKIP_WINDOW`th sample a march reads one of
 /// them. After a test that passed, the next tries `ssro::SKIP_LONG_WINDOW` samples first,
-/// on a second table sized for them (on lavapipe 0.79-0.85 of the time without on the
+/// on a second table sized for them (on lavapipe, 0.79-0.85 of the time without them on the
 /// nave at 1280x1024, 0.86-0.91 on the cathedral, 0.93-1.02 on the dragon). The results
 /// are the same; `skip_empty = false` marches every sample.
 pub struct SsroPass {
@@ -291,7 +291,7 @@ impl SsroPass {
         let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
         // The tiles for this step, where the march can skip, and those of the long
         // windows where the step allows them (as the CPU pass decides).
-        use ssro_core::ssro::{skip_span, skip_tile_shift, skip_tile_shift_for_step};
+        use ssro_core::ssro::{skip_long_tile_shift_for_step, skip_tile_shift_for_step};
         let step = constants.step_px;
         let shift = skip_tile_shift_for_step(step)
             .filter(|_| self.skip_empty && constants.edge == ssro_core::ssro::EDGE_VISIBLE);
@@ -300,7 +300,7 @@ impl SsroPass {
         if let Some(shift) = shift {
             skip.enabled = 1;
             skip.window = TileTable::new(w, h, shift, 0);
-            let long = skip_tile_shift(skip_span(ssro_core::ssro::SKIP_LONG_WINDOW, step));
+            let long = skip_long_tile_shift_for_step(step);
             if let (Some(s), Ok(offset)) = (long, u32::try_from(skip.window.floats())) {
                 skip.long_enabled = 1;
                 skip.long = TileTable::new(w, h, s, offset);
