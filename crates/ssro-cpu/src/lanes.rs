@@ -1374,8 +1374,9 @@ mod gather {
         /// With `GATHER` the values are one masked `vgatherdps` (AVX-512 or AVX2), else
         /// they are read lane by lane ([`super::DepthReads`]). Other ways to make or read
         /// the indices (in floats, through memory, off the live lanes) were no faster, and
-        /// wider loads would fit too few steps (PERFORMANCE.md, "A step's depths",
-        /// "Dropped: other reads and checks of a step").
+        /// a window of 16 x 8 texels loaded by rows was 1.34-1.43 times as long
+        /// (PERFORMANCE.md, "A step's depths", "Dropped: other reads and checks of a
+        /// step").
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,
