@@ -130,7 +130,9 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 /// The samples of the test that follows one that passed: twice [`WINDOW`], on tiles sized
 /// for it ([`SkipTiles::long`]); where it fails, the [`WINDOW`] test follows at once.
 /// Empty space comes in long runs: against [`WINDOW`] tests alone the nave took 0.91 of
-/// the time, the cathedral 0.94-0.96 (PERFORMANCE.md, "Empty-space tests").
+/// the time. Checked again against a copy of the pass without them, beside an A/A
+/// control, the nave's gain was 5-7%; the cathedral's (0.94-0.96 at first) was within
+/// the control's bias (PERFORMANCE.md, "Empty-space tests").
 pub const LONG_WINDOW: u32 = ssro::SKIP_LONG_WINDOW;
 
 /// [`LANES`] values made one by one, as one vector. With AVX they are inserted in
