@@ -33,9 +33,9 @@ struct InputDecode {
 // The second depth layer (linear, 0 = none); a 1x1 stand-in when c.layer2 is 0.
 @group(0) @binding(5) var depth2_tex: texture_2d<f32>;
 
-// The tables (TileTable, in common.wgsl), as ssro_cpu::lanes::SkipTiles: `window` holds windows of SKIP_WINDOW
-// samples, `long` windows of SKIP_LONG_WINDOW. Built by tiles_base and tiles_runs before
-// ssro_main reads them.
+// The tables (TileTable, in common.wgsl), as ssro_cpu::lanes::SkipTiles: `window` holds
+// windows of SKIP_WINDOW samples, `long` windows of SKIP_LONG_WINDOW (all zero where
+// long_enabled is 0). Built by tiles_base and tiles_runs before ssro_main reads them.
 struct SkipTiles {
     // 0: no tiles, no skip.
     enabled: u32,
@@ -127,7 +127,8 @@ fn surface_or_max(z: f32) -> f32 {
     return F32_MAX;
 }
 
-// The table that dispatch layer z builds: 0 the usual windows', 1 the long ones'.
+// The table that dispatch layer z builds: 0 the usual windows', 1 the long ones' (layer 1
+// is dispatched only with long_enabled, and a disabled table has no tiles).
 fn tile_table(z: u32) -> TileTable {
     if (z == 0u) {
         return window_table();
@@ -139,7 +140,7 @@ fn tile_table(z: u32) -> TileTable {
 @compute @workgroup_size(8, 8)
 fn tiles_base(@builtin(global_invocation_id) id: vec3<u32>) {
     let tt = tile_table(id.z);
-    if ((id.z == 1u && !long_tiles()) || id.x >= tt.tiles_w || id.y >= tt.tiles_h) {
+    if (id.x >= tt.tiles_w || id.y >= tt.tiles_h) {
         return;
     }
     let t = 1u << tt.shift;
@@ -161,7 +162,7 @@ fn tiles_runs(@builtin(global_invocation_id) id: vec3<u32>) {
     let tt = tile_table(id.z);
     let tw = tt.tiles_w;
     let th = tt.tiles_h;
-    if ((id.z == 1u && !long_tiles()) || id.x >= tw || id.y >= th) {
+    if (id.x >= tw || id.y >= th) {
         return;
     }
     let plane = tw * th;

@@ -206,34 +206,24 @@ fn the_skip_constants_and_tile_layout_are_the_cores() {
     }
     // The uniform the Rust side writes (`SkipTiles` in ssro-gpu's ssro.rs): two flags,
     // padding, then two tables of four u32s each, in this order.
-    for (name, want, bytes) in [
-        (
-            "SkipTiles",
-            &[
-                "enabled",
-                "long_enabled",
-                "_pad0",
-                "_pad1",
-                "window",
-                "long",
-            ][..],
-            48,
-        ),
-        (
-            "TileTable",
-            &["shift", "tiles_w", "tiles_h", "offset"][..],
-            16,
-        ),
+    let skip_tiles = [
+        "enabled",
+        "long_enabled",
+        "_pad0",
+        "_pad1",
+        "window",
+        "long",
+    ];
+    let table = ["shift", "tiles_w", "tiles_h", "offset"];
+    for (name, want, offsets, bytes) in [
+        ("SkipTiles", &skip_tiles[..], &[0, 4, 8, 12, 16, 32][..], 48),
+        ("TileTable", &table[..], &[0, 4, 8, 12][..], 16),
     ] {
         let (members, size) = layout(&module, name);
         let names: Vec<&str> = members.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(names, want, "{name}");
-        let offsets: Vec<u32> = members.iter().map(|m| m.1).collect();
-        let packed: Vec<u32> = match name {
-            "SkipTiles" => vec![0, 4, 8, 12, 16, 32],
-            _ => vec![0, 4, 8, 12],
-        };
-        assert_eq!(offsets, packed, "{name}");
+        let got: Vec<u32> = members.iter().map(|m| m.1).collect();
+        assert_eq!(got, offsets, "{name}");
         assert_eq!(size, bytes, "{name}");
     }
 }
