@@ -281,6 +281,8 @@ struct Row {
     pass_windows_skipped: u64,
     pass_long_window_tests: u64,
     pass_long_windows_skipped: u64,
+    pass_probes: u64,
+    pass_probed_occluded: u64,
     cpu_ns_per_tested_sample: f64,
     speedup_vs_reference: f64,
     gpu_vs_cpu_mismatch: Option<f64>,
@@ -339,12 +341,13 @@ fn row(
     let _ = SceneBvh::build(&p.scene)?;
     let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
     // The pass as a renderer runs it frame after frame: storage kept, nothing allocated;
-    // beside it the same pass without the empty-space skip (every sample of the plain
-    // march read) and the ray-traced reference, in turn.
+    // beside it the same pass without the empty-space skip and the probes (every sample
+    // of the plain march read, in order) and the ray-traced reference, in turn.
     let cam: &Camera = &p.camera;
     let mut pass = ssro_cpu::CpuSsro::new();
     let mut plain = ssro_cpu::CpuSsro::new();
     plain.skip_empty = false;
+    plain.probes = false;
     let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
     let [cpu_ssro, cpu_plain, reference_ms, _] = measure_interleaved(
         reps,
@@ -447,6 +450,8 @@ fn row(
         pass_windows_skipped: work.windows_skipped,
         pass_long_window_tests: work.long_window_tests,
         pass_long_windows_skipped: work.long_windows_skipped,
+        pass_probes: work.probes,
+        pass_probed_occluded: work.probed_occluded,
         gpu_vs_cpu_mismatch: mismatch,
     })
 }
@@ -767,7 +772,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         read_rate / 1e6,
         scattered_rate / 1e6,
@@ -777,7 +782,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
     // The work behind each row: how many marches stop early, and what the skip saved.
     table += &format!(
-        "\nWork per frame. Early exits: surface pixels whose march stops at a blocking sample, and so are occluded; the other occluded pixels face away from the eye (no march), and the visible ones march to their last sample or out of the image, or need no march. Positions: sample positions the plain march visits, of which \"tested\" read a surface and ran the blocked test. Group steps: steps of {} pixels marched in lockstep by the CPU pass; its empty-space tests each cover {} samples ({} for the long ones, counted among them, tried first after a test that passed where the step allows), and a test that passes skips them for every lane.\n\n| case | surface px | early exits | facing away | positions/px | tested/px | group steps | empty-space tests | of them skipped | long-window tests | of them skipped |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "\nWork per frame. Early exits: surface pixels whose march stops at a blocking sample, and so are occluded; the other occluded pixels face away from the eye (no march), and the visible ones march to their last sample or out of the image, or need no march. Positions: sample positions the plain march visits, of which \"tested\" read a surface and ran the blocked test. Group steps: steps of {} pixels marched in lockstep by the CPU pass; its empty-space tests each cover {} samples ({} for the long ones, counted among them, tried first after a test that passed where the step allows), and a test that passes skips them for every lane. Probes: steps made before a group marches (counted among the group steps), each lane testing the sample one step past where the same lane of the block to its left, then of the block above, found its blocker; a lane found blocked there is occluded and marches no further.\n\n| case | surface px | early exits | facing away | positions/px | tested/px | group steps | empty-space tests | of them skipped | long-window tests | of them skipped | probes | pixels a probe found occluded |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
         ssro_cpu::lanes::LANES,
         ssro_cpu::lanes::WINDOW,
         ssro_cpu::lanes::LONG_WINDOW,
@@ -786,7 +791,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     for r in &rows {
         let early = r.occluded_pixels - r.facing_away_pixels;
         table += &format!(
-            "| {} | {} | {} ({:.1}%) | {} | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% |\n",
+            "| {} | {} | {} ({:.1}%) | {} | {:.1} | {:.1} | {} | {} | {:.1}% | {} | {:.1}% | {} | {} ({:.1}% of early exits) |\n",
             r.case,
             r.surface_pixels,
             early,
@@ -799,6 +804,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             pct(r.pass_windows_skipped, r.pass_window_tests),
             r.pass_long_window_tests,
             pct(r.pass_long_windows_skipped, r.pass_long_window_tests),
+            r.pass_probes,
+            r.pass_probed_occluded,
+            pct(r.pass_probed_occluded, early),
         );
     }
     // Issue 5's targets, each judged on this run's numbers: the reference's time over the

@@ -792,6 +792,13 @@ impl SkipBall {
 }
 
 /// The march of [`visibility`], reporting to an observer.
+///
+/// Where no sample has a known back (no slabs, no second layer: [`has_slabs`] false and
+/// `layer2` off) and the edge policy is [`EDGE_VISIBLE`], the verdict is Occluded exactly
+/// when some sample `i < count` inside the image blocks: the loop returns at the first
+/// that does, and the samples inside the image are a prefix of the march (positions are
+/// monotone along a line and the image is convex). So the samples may be tested in any
+/// order; the CPU pass tests a guessed one first (`ssro_cpu::lanes::Guesses`).
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,

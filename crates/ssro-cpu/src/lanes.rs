@@ -27,7 +27,17 @@
 //!   nearest depth over the texels of its next [`WINDOW`] samples ([`MinDepthTiles`])
 //!   lies behind its pixel's [`ssro::SkipPlane`], deeper than its radius reaches, or,
 //!   along every ray of their box, beyond the ball of that radius ([`ssro::SkipBall`]);
-//!   after such a run, the next test covers [`LONG_WINDOW`] samples first.
+//!   after such a run, the next test covers [`LONG_WINDOW`] samples first;
+//! - before a group's first step, its lanes are *probed*: each tests the one sample at
+//!   the step just past where the same lane of the block to its left, and then of the
+//!   block above, found its blocker ([`Guesses`]). A lane whose probed sample blocks is
+//!   occluded and marches no further. Where no sample has a known back and the edge
+//!   policy is [`ssro_core::EdgePolicy::Visible`], a pixel is occluded exactly when some
+//!   sample of its march blocks, whichever is tested first (see [`ssro::march`]): the
+//!   scalar march would have stopped at that sample or before it. Neighbours' blockers
+//!   lie at nearly the same steps, and a ray that goes behind a surface usually stays
+//!   behind it for several samples, so the guess one step later rarely misses (nave:
+//!   0.73M group steps with the probes, 1.27M without).
 //!
 //! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
 //! set-up reads, not in a pass of its own; a band that fails it is handed back for
@@ -236,6 +246,17 @@ pub const SETUP_BATCH: usize = 8;
 /// (the same code as without counting). A step's depths are read by one gather with
 /// `GATHER`, else lane by lane ([`DepthReads`]): the same values either way.
 ///
+/// With `above` (one [`Guesses`] vector per block column, [`Guesses::NONE`] in every lane
+/// before a frame's first band, or the vectors that the band above left), each group is
+/// probed before it marches: its lanes test the samples at which the block to their left
+/// and then the block above found their blockers, and each group leaves its own there.
+/// Without it, nothing is probed. The verdicts are the same either way.
+///
+/// # Panics
+///
+/// If `above` holds fewer vectors than the image has block columns
+/// (`width.div_ceil(BLOCK_W)`).
+///
 /// Returns whether every pixel of the band passed [`GBuffer::pixel_is_valid`], checked on
 /// the values the set-up reads anyway (as a pass of its own it cost 6% of the dragon's
 /// pass).
@@ -252,6 +273,7 @@ pub fn visibility_band<T: Tally, const GATHER: bool>(
     hiz: Option<SkipTiles>,
     out: &mut [u8],
     tally: &mut T,
+    mut above: Option<&mut [F32s]>,
 ) -> bool {
     let w = c.width as usize;
     let rows = out.len() / w;
@@ -267,6 +289,14 @@ pub fn visibility_band<T: Tally, const GATHER: bool>(
             *o = ssro::visibility_with(x, y, layers, n, c, rays).code();
         }
         return valid;
+    }
+    if let Some(a) = &above {
+        assert!(
+            a.len() >= w.div_ceil(BLOCK_W),
+            "{} guesses for {} block columns",
+            a.len(),
+            w.div_ceil(BLOCK_W)
+        );
     }
     let hiz = hiz.filter(|h| !h.window.is_empty());
     // The frame's straight-line pixel rays, for every group's screen and ball.
@@ -313,6 +343,8 @@ pub fn visibility_band<T: Tally, const GATHER: bool>(
     let mut batch = [Block::March; SETUP_BATCH];
     let mut starts: [Starts; SETUP_BATCH] = std::array::from_fn(|_| Starts::empty());
     let mut x0 = 0usize;
+    // The guesses of the block to the left ([`Guesses`]); none at the band's start.
+    let mut left = F32s::splat(Guesses::NONE);
     while x0 < w {
         let mut n = 0;
         for (k, (b, st)) in batch.iter_mut().zip(&mut starts).enumerate() {
@@ -333,7 +365,11 @@ pub fn visibility_band<T: Tally, const GATHER: bool>(
                 }
                 Block::March => {
                     valid &= starts.valid;
-                    march_group::<T, GATHER>(starts, hiz, layers, c, &lines, rays, tally)
+                    let guesses = above.as_deref_mut().map(|a| Guesses {
+                        left: &mut left,
+                        above: &mut a[x / BLOCK_W],
+                    });
+                    march_group::<T, GATHER>(starts, hiz, layers, c, &lines, rays, tally, guesses)
                 }
             };
             if bw == BLOCK_W && whole {
@@ -524,6 +560,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     lines: &ssro::RayLines,
     rays: &RayTable,
     tally: &mut T,
+    guesses: Option<Guesses>,
 ) -> [u8; LANES] {
     if st.march == 0 {
         return codes_of(st.verdict);
@@ -545,11 +582,7 @@ fn march_group<T: Tally, const GATHER: bool>(
         F32s::new(st.y.map(|y| y as f32)),
     );
     let s = [xf + half, yf + half];
-    let [px, py, pz] = st.p;
-    let [nx, ny, nz] = st.n;
-    // `-nz`, for the `z` part of the dot product without negating `w.z` (below).
-    let nz_neg = -nz;
-    let (radius, cos_t) = (splat(c.radius), st.cos_t);
+    let cos_t = st.cos_t;
     let count = st.count;
     let ends = lanes_in(st.march)
         .select(count, I32s::ZERO)
@@ -596,6 +629,31 @@ fn march_group<T: Tally, const GATHER: bool>(
     // at once again after one that passed. Counted rather than found by `i % WINDOW` at
     // every step: 2.9% fewer instructions, up to 6% faster.
     let mut next_test = if window.is_some() { WINDOW } else { u32::MAX };
+    // The step at which each lane was found blocked, or -1: the next groups' guesses.
+    let mut found = splat(-1.0);
+    // Probes only where any blocking sample decides: with a known back, a later
+    // sample's verdict could differ from the first's.
+    let probing = guesses.filter(|_| !backs);
+    // Only where every marching lane has a guess: where one has none (its neighbours
+    // found no blocker), it is likely to march to its end anyway, and the group with it.
+    // On the dragon, where most marches find no blocker, probing wherever any lane had a
+    // guess made 30% more probes for no fewer group steps.
+    let known = |g: &Guesses| {
+        let had = g.left.simd_ge(zero) | g.above.simd_ge(zero);
+        live.to_bitmask() & !had.to_bitmask() == 0
+    };
+    if let Some(g) = probing.as_ref().filter(|g| known(g)) {
+        let counts = count.round_float();
+        let [left, above] = [*g.left, *g.above].map(|v| Guesses::next(v, counts));
+        // The block above's guess only where it is not the one tested first.
+        let above = above.simd_ne(left).select(above, splat(Guesses::NONE));
+        let at = [left, above];
+        occluded |=
+            probe::<T, GATHER>(st, s, c, &texels, &screen, at, &mut live, &mut found, tally);
+        if live.to_bitmask() == 0 {
+            i = ends;
+        }
+    }
     while i < ends {
         // Lanes past their last sample are done.
         live &= exists(i);
@@ -666,21 +724,12 @@ fn march_group<T: Tally, const GATHER: bool>(
             i += 1;
             continue;
         }
-        let (ux, vy) = pixel_rays(fx, fy, c);
-        // `reconstruct_with(..) - p` and `is_blocked`, operation for operation, but for
-        // `w.z = -z - p.z`, which is `-(z + p.z)` exactly (rounding is symmetric), so
-        // `wz_neg = z + p.z` gives the same `w.z * w.z`, and `-n.z * wz_neg` the same
-        // `n.z * w.z`, up to the sign of a zero, which no comparison below sees.
-        let wx = ux * z - px;
-        let wy = vy * z - py;
-        let wz_neg = z + pz;
-        let len = (wx * wx + wy * wy + wz_neg * wz_neg).sqrt();
-        let dot = nx * wx + ny * wy + nz_neg * wz_neg;
-        let hit = may & z.simd_gt(zero) & len.simd_le(radius) & dot.simd_gt(cos_t * len);
+        let hit = blocked_lanes(fx, fy, z, may, st.p, st.n, cos_t, c);
         let mut blocked = hit.to_bitmask();
         if !backs {
             occluded |= blocked;
             live &= !hit;
+            found = hit.select(splat(i as f32), found);
         } else {
             // A lane's blocking sample decides, unless the ray passes behind it.
             while blocked != 0 {
@@ -698,8 +747,123 @@ fn march_group<T: Tally, const GATHER: bool>(
         }
         i += 1;
     }
+    if let Some(g) = probing {
+        (*g.left, *g.above) = (found, found);
+    }
     let marched = lanes_in(occluded).select(code(Visibility::Occluded), code(Visibility::Visible));
     codes_of(lanes_in(st.march).select(marched, st.verdict))
+}
+
+/// The lanes of `may` whose samples at texels `(x, y)` (whole numbers) with depth `z`
+/// block: [`ssro::is_blocked`] on `reconstruct_with(..) - p`, operation for operation, but
+/// for `w.z = -z - p.z`, which is `-(z + p.z)` exactly (rounding is symmetric), so
+/// `wz_neg = z + p.z` gives the same `w.z * w.z`, and `-n.z * wz_neg` the same
+/// `n.z * w.z`, up to the sign of a zero, which no comparison sees.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn blocked_lanes(
+    x: F32s,
+    y: F32s,
+    z: F32s,
+    may: F32s,
+    [px, py, pz]: [F32s; 3],
+    [nx, ny, nz]: [F32s; 3],
+    cos_t: F32s,
+    c: &SsroConstants,
+) -> F32s {
+    let (ux, vy) = pixel_rays(x, y, c);
+    let wx = ux * z - px;
+    let wy = vy * z - py;
+    let wz_neg = z + pz;
+    let len = (wx * wx + wy * wy + wz_neg * wz_neg).sqrt();
+    let dot = nx * wx + ny * wy + (-nz) * wz_neg;
+    may & z.simd_gt(F32s::ZERO) & len.simd_le(F32s::splat(c.radius)) & dot.simd_gt(cos_t * len)
+}
+
+/// The probes of a group ([`Guesses`]): its lanes in `live` test the samples `at[0]`,
+/// then those still marching `at[1]` where it differs; the lanes found blocked leave
+/// `live`, their steps go to `found`, and their bits are returned. Out of line, so that
+/// the march's loop compiles as it would without it.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn probe<T: Tally, const GATHER: bool>(
+    st: &Starts,
+    s: [F32s; 2],
+    c: &SsroConstants,
+    texels: &gather::Texels,
+    screen: &Screen,
+    at: [F32s; 2],
+    live: &mut F32s,
+    found: &mut F32s,
+    tally: &mut T,
+) -> u32 {
+    let zero = F32s::ZERO;
+    let mut occluded = 0;
+    for at in at {
+        let want = *live & at.simd_ge(zero);
+        if want.to_bitmask() == 0 {
+            continue;
+        }
+        let [x, y] = sample_points(at, s, st.d, st.j, c);
+        let (tx, ty, _, z, inside) = texels.read::<GATHER>(x, y, want);
+        let reads = want & inside;
+        let (fx, fy) = (tx.round_float(), ty.round_float());
+        let may = reads & screen.may_block(fx, fy, z, st.p, st.n, st.cos_t);
+        let hit = if may.to_bitmask() == 0 {
+            zero
+        } else {
+            blocked_lanes(fx, fy, z, may, st.p, st.n, st.cos_t, c)
+        };
+        *live &= !hit;
+        *found = hit.select(at, *found);
+        tally.step();
+        tally.reads(reads.to_bitmask());
+        tally.probe(hit.to_bitmask());
+        occluded |= hit.to_bitmask();
+        if live.to_bitmask() == 0 {
+            break;
+        }
+    }
+    occluded
+}
+
+/// Where the lanes of a group's neighbours found their blockers: per lane, the step
+/// index (a whole number in `f32`), or -1 where that lane's march found none. A group
+/// probes its lanes at these steps before it marches ([`visibility_band`]'s docs), and
+/// leaves its own in their place for the groups to its right and below.
+pub struct Guesses<'a> {
+    /// The block to the left, in the same band.
+    pub left: &'a mut F32s,
+    /// The block above, in the band before (reused from band to band, one per block
+    /// column).
+    pub above: &'a mut F32s,
+}
+
+impl Guesses<'_> {
+    /// No guesses: -1 in every lane.
+    pub const NONE: f32 = -1.0;
+
+    /// The steps a group probes, from its neighbour's blockers `v`: one step later
+    /// (blocking samples come in runs, and a step later was found more often than the
+    /// same step: on the cathedral 1.06M group steps against 1.20M, probing the left
+    /// block alone), and where a lane's neighbour found none, the latest step of any
+    /// lane's. -1 where none is below the lane's `counts`.
+    #[inline(always)]
+    fn next(v: F32s, counts: F32s) -> F32s {
+        let zero = F32s::ZERO;
+        let had = v.simd_ge(zero);
+        if had.to_bitmask() == 0 {
+            return F32s::splat(Self::NONE);
+        }
+        let later = had.select(v + F32s::splat(1.0), F32s::splat(Self::NONE));
+        let at = if had.all() {
+            later
+        } else {
+            let latest = later.to_array().into_iter().fold(Self::NONE, f32::max);
+            had.select(later, F32s::splat(latest))
+        };
+        (at.simd_ge(zero) & at.simd_lt(counts)).select(at, F32s::splat(Self::NONE))
+    }
 }
 
 /// The min-depth tiles of a frame that the march's empty-space tests read.
@@ -727,6 +891,10 @@ pub trait Tally: Default + Send {
     /// Of those, a test of [`LONG_WINDOW`] samples (also told as a `window`).
     #[inline(always)]
     fn long_window(&mut self, _skipped: bool) {}
+    /// A probe (also told as a `step` and its `reads`), which found the lanes in the bits
+    /// of `found` blocked.
+    #[inline(always)]
+    fn probe(&mut self, _found: u32) {}
     /// The sum of two tallies.
     fn merge(self, other: Self) -> Self;
 }
@@ -753,6 +921,10 @@ pub struct MarchWork {
     pub long_window_tests: u64,
     /// Of those, the ones whose steps were skipped.
     pub long_windows_skipped: u64,
+    /// Probes made before groups marched ([`Guesses`]; counted among the group steps).
+    pub probes: u64,
+    /// Lanes that a probe found blocked, which then marched no further.
+    pub probed_occluded: u64,
 }
 
 impl Tally for MarchWork {
@@ -775,8 +947,15 @@ impl Tally for MarchWork {
         self.long_window_tests += 1;
         self.long_windows_skipped += u64::from(skipped);
     }
+    #[inline(always)]
+    fn probe(&mut self, found: u32) {
+        self.probes += 1;
+        self.probed_occluded += u64::from(found.count_ones());
+    }
     fn merge(self, o: Self) -> Self {
         MarchWork {
+            probes: self.probes + o.probes,
+            probed_occluded: self.probed_occluded + o.probed_occluded,
             long_window_tests: self.long_window_tests + o.long_window_tests,
             long_windows_skipped: self.long_windows_skipped + o.long_windows_skipped,
             group_steps: self.group_steps + o.group_steps,

@@ -10,8 +10,16 @@ use ssro_core::ssro::{self, reconstruct, VisibilityMap};
 use ssro_core::{Camera, Error, GBuffer, Material, Result, SsroConstants, Visibility};
 
 use crate::hiz::MinDepthTiles;
-use crate::lanes::{visibility_band, DepthReads, SkipTiles, Tally};
+use crate::lanes::{visibility_band, DepthReads, F32s, Guesses, SkipTiles, Tally, BLOCK_W};
 use crate::SceneBvh;
+
+/// Bands of rows that one task of the SSRO pass computes in turn, so that each band's
+/// probes start from the guesses of the band above ([`crate::lanes::Guesses`]): at most
+/// this many, fewer where the frame would otherwise make fewer than four stripes for each
+/// thread. The first band of each stripe has none from above: on the nave and the
+/// cathedral, stripes of 2 bands took 7% more group steps than stripes of 8, and 32
+/// hardly fewer.
+pub const PROBE_BANDS: usize = 8;
 
 /// Called from worker threads with a number of rows just finished (for a progress bar).
 pub type Progress<'a> = Option<&'a (dyn Fn(u64) + Sync)>;
@@ -98,7 +106,8 @@ pub fn ssro_pass(g: &GBuffer, constants: &SsroConstants) -> Result<VisibilityMap
 /// first frame of a size, [`CpuSsro::run`] allocates nothing.
 ///
 /// The results are those of [`ssro::visibility_with`] bit for bit: the tiles only
-/// skips samples that provably cannot block ([`ssro::SkipPlane`]).
+/// skip samples that provably cannot block ([`ssro::SkipPlane`]), and the probes
+/// ([`crate::lanes::Guesses`]) only test some samples before the others.
 #[derive(Clone, Debug, Default)]
 pub struct CpuSsro {
     rays: Option<(ssro_core::Projection, ssro::RayTable)>,
@@ -106,8 +115,15 @@ pub struct CpuSsro {
     /// ([`crate::lanes::SkipTiles`]).
     hiz: MinDepthTiles,
     hiz_long: MinDepthTiles,
-    /// Skip empty space with the tiles (on by default; off measures the plain march).
+    /// Where each block column's lanes found their blockers in the band above, one row
+    /// of [`Guesses`] for each stripe of bands (at most [`PROBE_BANDS`]).
+    guesses: Vec<F32s>,
+    /// Skip empty space with the tiles (on by default; off, with `probes` off, measures
+    /// the plain march).
     pub skip_empty: bool,
+    /// Probe each group of lanes before it marches, at the steps where its neighbours
+    /// found their blockers ([`crate::lanes::Guesses`]; on by default).
+    pub probes: bool,
     /// How the march reads its depths (the same results either way; by default the
     /// faster on this CPU as measured, [`DepthReads::for_this_cpu`]).
     pub depth_reads: DepthReads,
@@ -118,6 +134,7 @@ impl CpuSsro {
     pub fn new() -> Self {
         CpuSsro {
             skip_empty: true,
+            probes: true,
             ..Default::default()
         }
     }
@@ -184,28 +201,47 @@ impl CpuSsro {
         out.height = g.height;
         out.data.resize(g.len(), 0);
         let band = crate::lanes::BAND;
+        // Stripes of bands, each a task whose bands run in turn, so that a band's probes
+        // can take the guesses that the band above left.
+        let bands = out.data.len().div_ceil(w * band);
+        let per_stripe = (bands / (4 * rayon::current_num_threads())).clamp(1, PROBE_BANDS);
+        let stripe = w * band * per_stripe;
+        let columns = w.div_ceil(BLOCK_W);
+        let stripes = out.data.len().div_ceil(stripe);
+        // Sized for the frame whether or not it probes (the stripes zip with its rows);
+        // after the first frame of a size, no allocation.
+        self.guesses
+            .resize(stripes * columns, F32s::splat(Guesses::NONE));
+        let (depth_reads, probes, normals) = (self.depth_reads, self.probes, &g.normal);
         out.data
-            .par_chunks_mut(w * band)
+            .par_chunks_mut(stripe)
+            .zip(self.guesses.par_chunks_mut(columns))
             .enumerate()
-            .map(|(k, rows)| {
+            .map(|(s, (rows, above))| {
+                // Guesses from the last frame would not change a result, but would make
+                // the work done depend on it.
+                above.fill(F32s::splat(Guesses::NONE));
+                let mut above = Some(above).filter(|_| probes);
                 let mut t = T::default();
-                let y0 = (k * band) as u32;
-                let n = &g.normal;
-                // One instance of the band's code for each way of reading (a choice per
-                // step inside one would change how the march compiles).
-                let valid = match self.depth_reads {
-                    DepthReads::Gather => visibility_band::<T, true>(
-                        y0, layers, n, constants, rays, hiz, rows, &mut t,
-                    ),
-                    DepthReads::Lanes => visibility_band::<T, false>(
-                        y0, layers, n, constants, rays, hiz, rows, &mut t,
-                    ),
-                };
-                // The band checked its pixels as it read them; the message comes from
-                // the G-buffer's own check.
-                if !valid {
-                    let first = y0 as usize * w;
-                    g.validate_pixels(first..first + rows.len())?;
+                for (k, rows) in rows.chunks_mut(w * band).enumerate() {
+                    let y0 = ((s * per_stripe + k) * band) as u32;
+                    let above = above.as_deref_mut();
+                    // One instance of the band's code for each way of reading (a choice
+                    // per step inside one would change how the march compiles).
+                    let valid = match depth_reads {
+                        DepthReads::Gather => visibility_band::<T, true>(
+                            y0, layers, normals, constants, rays, hiz, rows, &mut t, above,
+                        ),
+                        DepthReads::Lanes => visibility_band::<T, false>(
+                            y0, layers, normals, constants, rays, hiz, rows, &mut t, above,
+                        ),
+                    };
+                    // The band checked its pixels as it read them; the message comes
+                    // from the G-buffer's own check.
+                    if !valid {
+                        let first = y0 as usize * w;
+                        g.validate_pixels(first..first + rows.len())?;
+                    }
                 }
                 Ok(t)
             })

@@ -127,11 +127,14 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
         for (what, params) in variants(b.radius) {
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
             let expected = scalar(&g, &c);
-            // Each way of reading the depths, whichever this CPU would choose.
+            // Each way of reading the depths, whichever this CPU would choose, with and
+            // without the skip and the probes.
             let ways = [DepthReads::Gather, DepthReads::Lanes];
-            for (skip, reads) in [true, false].into_iter().flat_map(|s| ways.map(|r| (s, r))) {
+            let switches = [(true, true), (true, false), (false, true), (false, false)];
+            for ((skip, probes), reads) in switches.into_iter().flat_map(|s| ways.map(|r| (s, r))) {
                 let mut pass = CpuSsro::new();
                 pass.skip_empty = skip;
+                pass.probes = probes;
                 pass.depth_reads = reads;
                 let mut out = VisibilityMap::default();
                 pass.run(&g, &c, &mut out).unwrap();
@@ -143,7 +146,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
                     .count();
                 assert_eq!(
                     differ, 0,
-                    "{name}, {what}, skip {skip}, {reads:?}: {differ} pixels differ from the scalar march"
+                    "{name}, {what}, skip {skip}, probes {probes}, {reads:?}: {differ} pixels differ from the scalar march"
                 );
                 checked += 1;
             }
@@ -154,7 +157,7 @@ fn the_fast_pass_equals_the_scalar_march_bit_for_bit() {
             );
         }
     }
-    assert_eq!(checked, 3 * 10 * 2 * 2);
+    assert_eq!(checked, 3 * 10 * 4 * 2);
     assert!(background > 0, "no group of background pixels");
 }
 
@@ -642,63 +645,97 @@ fn the_tallied_pass_counts_what_the_marches_read_and_changes_nothing() {
                 marching += u64::from(scalar_work.positions > before);
             }
         }
+        // In this order: the plain march, the skip, then the skip and the probes.
         let mut plain = ssro_cpu::lanes::MarchWork::default();
-        for skip in [false, true] {
+        let mut skipping = plain;
+        for (skip, probes) in [(false, false), (true, false), (true, true)] {
             let mut pass = CpuSsro::new();
             pass.skip_empty = skip;
+            pass.probes = probes;
             let (mut out, mut tallied) = (VisibilityMap::default(), VisibilityMap::default());
             pass.run(&g, &c, &mut out).unwrap();
             let work: ssro_cpu::lanes::MarchWork = pass.run_tallied(&g, &c, &mut tallied).unwrap();
-            assert_eq!(
-                out, tallied,
-                "{name}, skip {skip}: counting changed the output"
-            );
+            let what = format!("{name}, skip {skip}, probes {probes}");
+            assert_eq!(out, tallied, "{what}: counting changed the output");
+            // The guesses start afresh each frame: the same frame, the same work.
+            let again: ssro_cpu::lanes::MarchWork = pass.run_tallied(&g, &c, &mut tallied).unwrap();
+            assert_eq!(work, again, "{what}: the work depends on the last frame");
             assert!(
                 work.group_steps > 0 && work.depth_reads > 0,
-                "{name}: {work:?}"
+                "{what}: {work:?}"
             );
             assert!(
                 work.windows_skipped <= work.window_tests,
-                "{name}: {work:?}"
+                "{what}: {work:?}"
             );
             assert!(
                 work.tile_reads <= work.window_tests * LANES as u64,
-                "{name}: {work:?}"
+                "{what}: {work:?}"
             );
             assert!(
                 work.long_window_tests <= work.window_tests
                     && work.long_windows_skipped
                         <= work.long_window_tests.min(work.windows_skipped),
-                "{name}: {work:?}"
+                "{what}: {work:?}"
             );
-            if skip {
-                assert!(
-                    work.windows_skipped > 0,
-                    "{name}: nothing skipped: {work:?}"
-                );
-                // The long windows are tried, and let some steps be skipped.
-                assert!(
-                    work.long_windows_skipped > 0,
-                    "{name}: no long window skipped: {work:?}"
-                );
-                assert!(
-                    work.depth_reads < plain.depth_reads && work.group_steps < plain.group_steps,
-                    "{name}: the skip reads no less: {work:?} vs {plain:?}"
-                );
-            } else {
-                // Every sample the scalar march tests is read by its lane; lanes also read
-                // their own texel's samples, and at most two more per march (the read
-                // ahead past a blocking sample, and past the last).
-                assert_eq!(work.window_tests, 0, "{name}: {work:?}");
-                assert!(
-                    work.depth_reads >= scalar_work.tested
-                        && work.depth_reads <= scalar_work.positions + 2 * marching,
-                    "{name}: {} depth reads for {} tested samples, {} positions, {marching} marches",
-                    work.depth_reads,
-                    scalar_work.tested,
-                    scalar_work.positions
-                );
-                plain = work;
+            assert!(
+                work.probes <= work.group_steps
+                    && work.probed_occluded <= work.probes * LANES as u64,
+                "{what}: {work:?}"
+            );
+            match (skip, probes) {
+                (false, false) => {
+                    // Every sample the scalar march tests is read by its lane; lanes also
+                    // read their own texel's samples, and at most two more per march (the
+                    // read ahead past a blocking sample, and past the last).
+                    assert_eq!(work.window_tests, 0, "{what}: {work:?}");
+                    assert!(
+                        work.depth_reads >= scalar_work.tested
+                            && work.depth_reads <= scalar_work.positions + 2 * marching,
+                        "{what}: {} depth reads for {} tested samples, {} positions, {marching} marches",
+                        work.depth_reads,
+                        scalar_work.tested,
+                        scalar_work.positions
+                    );
+                    plain = work;
+                }
+                (true, false) => {
+                    assert_eq!(work.probes, 0, "{what}: {work:?}");
+                    assert!(
+                        work.windows_skipped > 0,
+                        "{what}: nothing skipped: {work:?}"
+                    );
+                    // The long windows are tried, and let some steps be skipped.
+                    assert!(
+                        work.long_windows_skipped > 0,
+                        "{what}: no long window skipped: {work:?}"
+                    );
+                    assert!(
+                        work.depth_reads < plain.depth_reads
+                            && work.group_steps < plain.group_steps,
+                        "{what}: the skip reads no less: {work:?} vs {plain:?}"
+                    );
+                    skipping = work;
+                }
+                _ => {
+                    // The probes are made, find blocked lanes, and read less than they
+                    // save. On the nave, where most marches stop at a blocker, they save
+                    // steps too (at this size 6%, at 1280x1024 42%).
+                    assert!(
+                        work.probes > 0 && work.probed_occluded > 0,
+                        "{what}: no probe found a blocker: {work:?}"
+                    );
+                    assert!(
+                        work.depth_reads < skipping.depth_reads,
+                        "{what}: the probes save no reads: {work:?} vs {skipping:?}"
+                    );
+                    if name == "nave" {
+                        assert!(
+                            work.group_steps < skipping.group_steps,
+                            "{what}: the probes save few steps: {work:?} vs {skipping:?}"
+                        );
+                    }
+                }
             }
         }
     }
