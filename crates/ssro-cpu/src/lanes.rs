@@ -30,14 +30,15 @@
 //!   after such a run, the next test covers [`LONG_WINDOW`] samples first;
 //! - before a group's first step, its lanes are *probed*: each tests the one sample at
 //!   the step just past where the same lane of the block to its left, and then of the
-//!   block above, found its blocker ([`Guesses`]). A lane whose probed sample blocks is
-//!   occluded and marches no further. Where no sample has a known back and the edge
+//!   block above, found its blocker ([`Guesses`]), and then the step after the latest at
+//!   which these probes found one. A lane whose probed sample blocks is occluded and
+//!   marches no further. Where no sample has a known back and the edge
 //!   policy is [`ssro_core::EdgePolicy::Visible`], a pixel is occluded exactly when some
 //!   sample of its march blocks, whichever is tested first (see [`ssro::march`]): the
 //!   scalar march would have stopped at that sample or before it. Neighbours' blockers
 //!   lie at nearly the same steps, and a ray that goes behind a surface usually stays
 //!   behind it for several samples, so the guess one step later rarely misses (nave:
-//!   0.73M group steps with the probes, 1.27M without).
+//!   0.69M group steps with the probes, 1.27M without).
 //!
 //! The G-buffer's per-pixel check ([`GBuffer::pixel_is_valid`]) is made on the values the
 //! set-up reads, not in a pass of its own; a band that fails it is handed back for
@@ -248,8 +249,9 @@ pub const SETUP_BATCH: usize = 8;
 ///
 /// With `above` (one [`Guesses`] vector per block column, [`Guesses::NONE`] in every lane
 /// before a frame's first band, or the vectors that the band above left), each group is
-/// probed before it marches: its lanes test the samples at which the block to their left
-/// and then the block above found their blockers, and each group leaves its own there.
+/// probed before it marches: its lanes test the samples a step past those at which the
+/// block to their left and then the block above found their blockers, and each group
+/// leaves its own there.
 /// Without it, nothing is probed. The verdicts are the same either way.
 ///
 /// # Panics
@@ -648,8 +650,9 @@ fn march_group<T: Tally, const GATHER: bool>(
         // The block above's guess only where it is not the one tested first.
         let above = above.simd_ne(left).select(above, splat(Guesses::NONE));
         let at = [left, above];
-        occluded |=
-            probe::<T, GATHER>(st, s, c, &texels, &screen, at, &mut live, &mut found, tally);
+        occluded |= probe::<T, GATHER>(
+            st, s, c, &texels, &screen, at, counts, &mut live, &mut found, tally,
+        );
         if live.to_bitmask() == 0 {
             i = ends;
         }
@@ -781,8 +784,10 @@ fn blocked_lanes(
 }
 
 /// The probes of a group ([`Guesses`]): its lanes in `live` test the samples `at[0]`,
-/// then those still marching `at[1]` where it differs; the lanes found blocked leave
-/// `live`, their steps go to `found`, and their bits are returned. Out of line, so that
+/// then those still marching `at[1]`, and then, where these found some lane blocked,
+/// the step after the latest at which they did (on the nave 5% and on the cathedral 9%
+/// fewer group steps, the dragon's the same); the lanes found blocked leave `live`,
+/// their steps go to `found`, and their bits are returned. Out of line, so that
 /// the march's loop compiles as it would without it.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
@@ -793,13 +798,21 @@ fn probe<T: Tally, const GATHER: bool>(
     texels: &gather::Texels,
     screen: &Screen,
     at: [F32s; 2],
+    counts: F32s,
     live: &mut F32s,
     found: &mut F32s,
     tally: &mut T,
 ) -> u32 {
     let zero = F32s::ZERO;
     let mut occluded = 0;
-    for at in at {
+    for k in 0..3 {
+        let at = match k {
+            0 | 1 => at[k],
+            // Then the step after the latest at which these probes found a lane blocked,
+            // where they found one.
+            _ if occluded == 0 => break,
+            _ => Guesses::later(F32s::splat(Guesses::latest(*found)), counts),
+        };
         let want = *live & at.simd_ge(zero);
         if want.to_bitmask() == 0 {
             continue;
@@ -850,19 +863,30 @@ impl Guesses<'_> {
     /// lane's. -1 where none is below the lane's `counts`.
     #[inline(always)]
     fn next(v: F32s, counts: F32s) -> F32s {
-        let zero = F32s::ZERO;
-        let had = v.simd_ge(zero);
+        let had = v.simd_ge(F32s::ZERO);
         if had.to_bitmask() == 0 {
             return F32s::splat(Self::NONE);
         }
-        let later = had.select(v + F32s::splat(1.0), F32s::splat(Self::NONE));
-        let at = if had.all() {
-            later
+        let v = if had.all() {
+            v
         } else {
-            let latest = later.to_array().into_iter().fold(Self::NONE, f32::max);
-            had.select(later, F32s::splat(latest))
+            had.select(v, F32s::splat(Self::latest(v)))
         };
-        (at.simd_ge(zero) & at.simd_lt(counts)).select(at, F32s::splat(Self::NONE))
+        Self::later(v, counts)
+    }
+
+    /// The step after each lane's step `v`, or -1 where `v` is -1 or the next step is
+    /// not below `counts`.
+    #[inline(always)]
+    fn later(v: F32s, counts: F32s) -> F32s {
+        let at = v + F32s::splat(1.0);
+        (v.simd_ge(F32s::ZERO) & at.simd_lt(counts)).select(at, F32s::splat(Self::NONE))
+    }
+
+    /// The latest step of any lane, or -1 where none has one.
+    #[inline(always)]
+    fn latest(v: F32s) -> f32 {
+        v.to_array().into_iter().fold(Self::NONE, f32::max)
     }
 }
 

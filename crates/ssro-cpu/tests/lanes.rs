@@ -720,7 +720,7 @@ fn the_tallied_pass_counts_what_the_marches_read_and_changes_nothing() {
                 _ => {
                     // The probes are made, find blocked lanes, and read less than they
                     // save. On the nave, where most marches stop at a blocker, they save
-                    // steps too (at this size 6%, at 1280x1024 42%).
+                    // steps too (at this size 7%, at 1280x1024 45%).
                     assert!(
                         work.probes > 0 && work.probed_occluded > 0,
                         "{what}: no probe found a blocker: {work:?}"
