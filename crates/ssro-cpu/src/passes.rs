@@ -17,7 +17,7 @@ use crate::SceneBvh;
 /// probes start from the guesses of the band above ([`crate::lanes::Guesses`]): at most
 /// this many, fewer where the frame would otherwise make fewer than four stripes for each
 /// thread. The first band of each stripe has none from above: on the nave and the
-/// cathedral, stripes of 2 bands took 7% more group steps than stripes of 8, and 32
+/// cathedral, stripes of 2 bands took 7-8% more group steps than stripes of 8, and 32
 /// hardly fewer.
 pub const PROBE_BANDS: usize = 8;
 
@@ -121,8 +121,8 @@ pub struct CpuSsro {
     /// Skip empty space with the tiles (on by default; off, with `probes` off, measures
     /// the plain march).
     pub skip_empty: bool,
-    /// Probe each group of lanes before it marches, at the steps where its neighbours
-    /// found their blockers ([`crate::lanes::Guesses`]; on by default).
+    /// Probe each group of lanes before it marches, at the steps just past where its
+    /// neighbours found their blockers ([`crate::lanes::Guesses`]; on by default).
     pub probes: bool,
     /// How the march reads its depths (the same results either way; by default the
     /// faster on this CPU as measured, [`DepthReads::for_this_cpu`]).
