@@ -632,7 +632,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     // every step: 2.9% fewer instructions, up to 6% faster.
     let mut next_test = if window.is_some() { WINDOW } else { u32::MAX };
     // The step at which each lane was found blocked, or -1: the next groups' guesses.
-    let mut found = splat(-1.0);
+    let mut found = splat(Guesses::NONE);
     // Probes only where any blocking sample decides: with a known back, a later
     // sample's verdict could differ from the first's.
     let probing = guesses.filter(|_| !backs);
@@ -785,10 +785,10 @@ fn blocked_lanes(
 
 /// The probes of a group ([`Guesses`]): its lanes in `live` test the samples `at[0]`,
 /// then those still marching `at[1]`, and then, where these found some lane blocked,
-/// the step after the latest at which they did (on the nave 5% and on the cathedral 9%
+/// the step after the latest at which they did (on the nave 5% and on the cathedral 10%
 /// fewer group steps, the dragon's the same); the lanes found blocked leave `live`,
-/// their steps go to `found`, and their bits are returned. Out of line, so that
-/// the march's loop compiles as it would without it.
+/// their steps go to `found`, and their bits are returned. Out of line, to keep it apart
+/// from the march's loop (inline, the times were the same within noise).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn probe<T: Tally, const GATHER: bool>(
