@@ -576,7 +576,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     // lane-by-lane loop (up to 3.8% faster).
     let backs = second.is_some() || ssro::has_slabs(c);
     let splat = F32s::splat;
-    let (zero, half) = (splat(0.0), splat(0.5));
+    let half = splat(0.5);
     let lane = F32s::new(std::array::from_fn(|l| l as f32));
     // Pixel columns and rows, exact in f32; `s = (x + 0.5, y + 0.5)` as `MarchStart::s`.
     let (xf, yf) = (
@@ -584,7 +584,6 @@ fn march_group<T: Tally, const GATHER: bool>(
         F32s::new(st.y.map(|y| y as f32)),
     );
     let s = [xf + half, yf + half];
-    let cos_t = st.cos_t;
     let count = st.count;
     let ends = lanes_in(st.march)
         .select(count, I32s::ZERO)
@@ -606,21 +605,8 @@ fn march_group<T: Tally, const GATHER: bool>(
     // Lanes still marching, as a mask.
     let mut live: F32s = wide::bytemuck::cast(lanes_in(st.march));
     let texels = gather::Texels::new(depth, c.width, c.height);
-    let fetch = |i: u32, mask: F32s| {
-        // Sample `i` of every lane (`i` is exact in f32). Inside the image a position is
-        // not negative, so truncation is its floor: the texel the scalar march reads.
-        // Outside, column, row and index are meaningless and never read or tested.
-        let [x, y] = sample_points(splat(i as f32), s, st.d, st.j, c);
-        let (tx, ty, texel, z, inside) = texels.read::<GATHER>(x, y, mask);
-        Fetched {
-            tx,
-            ty,
-            texel,
-            z,
-            inside,
-            read: (mask & inside).to_bitmask(),
-        }
-    };
+    let fetch =
+        |i: u32, mask: F32s| Fetched::of::<GATHER>(&texels, splat(i as f32), s, st, c, mask);
     let exists = |i: u32| wide::bytemuck::cast::<I32s, F32s>(I32s::splat(i as i32).simd_lt(count));
     // Step `i`'s texels, read one step ahead so that the gather's latency overlaps the
     // previous step's arithmetic. They were read for the lanes marching before that
@@ -640,11 +626,7 @@ fn march_group<T: Tally, const GATHER: bool>(
     // found no blocker), it is likely to march to its end anyway, and the group with it.
     // On the dragon, where most marches find no blocker, probing wherever any lane had a
     // guess made 30% more probes for no fewer group steps.
-    let known = |g: &Guesses| {
-        let had = g.left.simd_ge(zero) | g.above.simd_ge(zero);
-        live.to_bitmask() & !had.to_bitmask() == 0
-    };
-    if let Some(g) = probing.as_ref().filter(|g| known(g)) {
+    if let Some(g) = probing.as_ref().filter(|g| g.cover(live)) {
         let counts = count.round_float();
         let [left, above] = [*g.left, *g.above].map(|v| Guesses::next(v, counts));
         // The block above's guess only where it is not the one tested first.
@@ -654,6 +636,7 @@ fn march_group<T: Tally, const GATHER: bool>(
             st, s, c, &texels, &screen, at, counts, &mut live, &mut found, tally,
         );
         if live.to_bitmask() == 0 {
+            // Every lane found blocked: no step to take.
             i = ends;
         }
     }
@@ -721,14 +704,12 @@ fn march_group<T: Tally, const GATHER: bool>(
             tx, ty, texel, z, ..
         } = cur;
         let (fx, fy) = (tx.round_float(), ty.round_float());
-        // The exact test only where the screen lets a lane through: few steps.
-        let may = reads & screen.may_block(fx, fy, z, st.p, st.n, st.cos_t);
-        if may.to_bitmask() == 0 {
+        let hit = screen.blocked(fx, fy, z, reads, st, c);
+        let mut blocked = hit.to_bitmask();
+        if blocked == 0 {
             i += 1;
             continue;
         }
-        let hit = blocked_lanes(fx, fy, z, may, st.p, st.n, cos_t, c);
-        let mut blocked = hit.to_bitmask();
         if !backs {
             occluded |= blocked;
             live &= !hit;
@@ -817,20 +798,13 @@ fn probe<T: Tally, const GATHER: bool>(
         if want.to_bitmask() == 0 {
             continue;
         }
-        let [x, y] = sample_points(at, s, st.d, st.j, c);
-        let (tx, ty, _, z, inside) = texels.read::<GATHER>(x, y, want);
-        let reads = want & inside;
-        let (fx, fy) = (tx.round_float(), ty.round_float());
-        let may = reads & screen.may_block(fx, fy, z, st.p, st.n, st.cos_t);
-        let hit = if may.to_bitmask() == 0 {
-            zero
-        } else {
-            blocked_lanes(fx, fy, z, may, st.p, st.n, st.cos_t, c)
-        };
+        let f = Fetched::of::<GATHER>(texels, at, s, st, c, want);
+        let (fx, fy) = (f.tx.round_float(), f.ty.round_float());
+        let hit = screen.blocked(fx, fy, f.z, want & f.inside, st, c);
         *live &= !hit;
         *found = hit.select(at, *found);
         tally.step();
-        tally.reads(reads.to_bitmask());
+        tally.reads(f.read);
         tally.probe(hit.to_bitmask());
         occluded |= hit.to_bitmask();
         if live.to_bitmask() == 0 {
@@ -855,6 +829,13 @@ pub struct Guesses<'a> {
 impl Guesses<'_> {
     /// No guesses: -1 in every lane.
     pub const NONE: f32 = -1.0;
+
+    /// Whether every lane of `live` has a guess from the left or from above.
+    #[inline(always)]
+    fn cover(&self, live: F32s) -> bool {
+        let had = self.left.simd_ge(F32s::ZERO) | self.above.simd_ge(F32s::ZERO);
+        live.to_bitmask() & !had.to_bitmask() == 0
+    }
 
     /// The steps a group probes, from its neighbour's blockers `v`: one step later
     /// (blocking samples come in runs, and a step later was found more often than the
@@ -1004,6 +985,33 @@ struct Fetched {
     read: u32,
 }
 
+impl Fetched {
+    /// Sample `i` of every lane in `mask` (whole numbers, exact in f32; each lane its
+    /// own). Inside the image a position is not negative, so truncation is its floor:
+    /// the texel the scalar march reads. Outside, column, row and index are meaningless
+    /// and never read or tested.
+    #[inline(always)]
+    fn of<const GATHER: bool>(
+        texels: &gather::Texels,
+        i: F32s,
+        s: [F32s; 2],
+        st: &Starts,
+        c: &SsroConstants,
+        mask: F32s,
+    ) -> Self {
+        let [x, y] = sample_points(i, s, st.d, st.j, c);
+        let (tx, ty, texel, z, inside) = texels.read::<GATHER>(x, y, mask);
+        Fetched {
+            tx,
+            ty,
+            texel,
+            z,
+            inside,
+            read: (mask & inside).to_bitmask(),
+        }
+    }
+}
+
 /// The [`Screen`]'s margin in units of `u = 2^-24` of its scale (below). A test finds
 /// 4 enough and 0 too little; the analysis asks for about 26. Its multiply-adds may be
 /// fused or not (`F32s` fuses them where the CPU has FMA): the margin allows for either.
@@ -1085,6 +1093,26 @@ impl Screen {
         let near = !len.simd_gt(e + self.radius);
         let cone = !dot.simd_le(cos_t.mul_add(len, -(e + e)));
         z.simd_gt(F32s::ZERO) & (near & cone | !zt.simd_lt(splat(SCREEN_LIMIT)))
+    }
+
+    /// The lanes of `reads` whose samples block ([`blocked_lanes`]), with `st`'s point,
+    /// normal and cone: the exact test only where the screen lets a lane through (few
+    /// steps), else none.
+    #[inline(always)]
+    fn blocked(
+        &self,
+        x: F32s,
+        y: F32s,
+        z: F32s,
+        reads: F32s,
+        st: &Starts,
+        c: &SsroConstants,
+    ) -> F32s {
+        let may = reads & self.may_block(x, y, z, st.p, st.n, st.cos_t);
+        if may.to_bitmask() == 0 {
+            return F32s::ZERO;
+        }
+        blocked_lanes(x, y, z, may, st.p, st.n, st.cos_t, c)
     }
 }
 
