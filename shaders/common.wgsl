@@ -3,8 +3,9 @@
 // Every pass that includes this file also defines `fn load_depth(x: u32, y: u32) -> f32`
 // (linear depth, NO_SURFACE where empty), `fn load_depth2(x: u32, y: u32) -> f32` (the
 // second depth layer, read only when c.layer2 is set), `fn skip_tiles() -> bool` (whether
-// the pass has min-depth tiles) and `fn skip_window(s, d, j, i, count, sp, sb, lines, c) -> u32`
-// (called only where it has), which `visibility` calls.
+// the pass has min-depth tiles), `fn skip_window(s, d, j, i, count, sp, sb, lines, c) -> u32`
+// (called only where it has) and `fn sparse_stride() -> u32` (the stride of the samples
+// tested first, 0 for none), which `visibility` calls.
 
 // Same fields, order and layout as ssro_core::params::SsroConstants (96 bytes).
 struct SsroConstants {
@@ -177,6 +178,16 @@ fn march_limit(p: vec3<f32>, q: vec2<f32>, d: vec2<f32>, j: f32, c: SsroConstant
     return u32(max(n, 0.0));
 }
 
+// ssro_core::ssro::MarchStart::position, floored: the texel of sample i (its top-left
+// corner; outside the image where the march has left it).
+fn sample_texel(s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, c: SsroConstants) -> vec2<f32> {
+    return floor(s + (f32(i) + j) * c.step_px * d);
+}
+
+fn outside_image(t: vec2<f32>, c: SsroConstants) -> bool {
+    return t.x < 0.0 || t.y < 0.0 || t.x >= f32(c.width) || t.y >= f32(c.height);
+}
+
 // ssro_core::ssro::visibility: the Visibility code of pixel (x, y).
 fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let w = c.width;
@@ -219,6 +230,36 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         lines = ray_lines(c);
         sb = skip_ball(p, c.radius, lines);
     }
+    // Where no sample has a known back and the edge policy is EDGE_VISIBLE, the verdict
+    // is Occluded exactly when some sample inside the image blocks, so the samples may be
+    // tested in any order (ssro_core::ssro::march). Samples sparse - 1, 2 sparse - 1, ...
+    // are then tested first (sparse_stride(), a power of two, or 0 for none): a blocker
+    // is usually a run of samples, which they find in a fraction of the steps. The march
+    // below leaves out those they tested (i below tested_below).
+    let sparse = sparse_stride();
+    var tested_below = 0u;
+    if (sparse > 1u && c.edge == EDGE_VISIBLE && !has_slabs(c) && c.layer2 == 0u) {
+        var i = sparse - 1u;
+        loop {
+            if (i >= count) {
+                break;
+            }
+            let t = sample_texel(s, d, j, i, c);
+            if (outside_image(t, c)) {
+                break;
+            }
+            let tx = u32(t.x);
+            let ty = u32(t.y);
+            if (tx != x || ty != y) {
+                let zi = load_depth(tx, ty);
+                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
+                    return VIS_OCCLUDED;
+                }
+            }
+            i += sparse;
+        }
+        tested_below = i;
+    }
     var i = 0u;
     // Whether the last test let its samples be skipped: then the next tries the long
     // window first, and the usual one where that fails, as ssro_cpu::lanes does.
@@ -247,9 +288,11 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
                 continue;
             }
         }
-        let q = s + (f32(i) + j) * c.step_px * d;
-        let t = floor(q);
-        let outside = t.x < 0.0 || t.y < 0.0 || t.x >= f32(w) || t.y >= f32(h);
+        if (i < tested_below && (i & (sparse - 1u)) == sparse - 1u) {
+            continue;
+        }
+        let t = sample_texel(s, d, j, i, c);
+        let outside = outside_image(t, c);
         if (outside) {
             if (c.edge == EDGE_FADE && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
                 return VIS_OCCLUDED;

@@ -48,6 +48,11 @@ fn long_tiles() -> bool {
     return false;
 }
 
+// Nor does it test samples first.
+fn sparse_stride() -> u32 {
+    return 0u;
+}
+
 fn window_table() -> TileTable {
     return TileTable(0u, 0u, 0u, 0u);
 }

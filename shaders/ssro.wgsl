@@ -41,7 +41,9 @@ struct SkipTiles {
     enabled: u32,
     // 0: no long table (its tiles would be too large for the step).
     long_enabled: u32,
-    _pad0: u32,
+    // The stride of the samples tested first (ssro_gpu::SPARSE_STRIDE where
+    // SsroPass::sparse_first is set), a power of two; 0 for none.
+    sparse: u32,
     _pad1: u32,
     window: TileTable,
     long: TileTable,
@@ -106,6 +108,10 @@ fn ssro_main(@builtin(global_invocation_id) id: vec3<u32>) {
 
 fn skip_tiles() -> bool {
     return skip.enabled != 0u;
+}
+
+fn sparse_stride() -> u32 {
+    return skip.sparse;
 }
 
 fn long_tiles() -> bool {

@@ -742,11 +742,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let reads = ssro_cpu::CpuSsro::new().depth_reads;
     let mut table = String::new();
     table += &format!(
-        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}.\n\n",
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results).\n\n",
         cpu.nominal_ghz,
         measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
-        gpu.as_ref().map_or("-", |g| g.timing_method())
+        gpu.as_ref().map_or("-", |g| g.timing_method()),
+        ssro_gpu::SPARSE_STRIDE,
     );
     table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];

@@ -40,6 +40,6 @@ pub use gbuffer::{GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
 pub use renderer::{Frame, FrameTimings, Renderer};
 pub use ssro::{
     ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroInputs, SsroPass,
-    VISIBILITY_FORMAT,
+    SPARSE_STRIDE, VISIBILITY_FORMAT,
 };
 pub use textures::{read_texture, read_texture_with, UploadedGBuffer};

@@ -165,12 +165,27 @@ impl TileTable {
 struct SkipTiles {
     enabled: u32,
     long_enabled: u32,
-    _pad: [u32; 2],
+    /// The stride of the samples tested first; 0 for none.
+    sparse: u32,
+    _pad: u32,
     window: TileTable,
     long: TileTable,
 }
 
 const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
+
+/// The stride of the samples a march tests first where [`SsroPass::sparse_first`] is set:
+/// samples `SPARSE_STRIDE - 1`, `2 SPARSE_STRIDE - 1`, ... before the march in order.
+///
+/// With no known backs (no slabs, no second layer) and the `Visible` edge policy, a pixel
+/// is occluded exactly when some sample of its march blocks (`ssro_core::ssro::march`),
+/// so the order changes no result. A blocker is usually a run of samples, and a GPU's
+/// threads march in groups that take as long as their longest march: the sparse samples
+/// end an occluded march in a fraction of the steps. The CPU pass gets the same from its
+/// neighbours' blockers (`ssro_cpu::CpuSsro::probes`), which a GPU thread does not know.
+/// A power of two: the shader finds the samples it has tested by a mask.
+pub const SPARSE_STRIDE: u32 = 8;
+const _: () = assert!(SPARSE_STRIDE.is_power_of_two());
 
 /// The SSRO compute pipeline, made once per device and reused for every frame and size.
 ///
@@ -181,6 +196,10 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 /// on a second table sized for them (on lavapipe, 0.79-0.85 of the time without them on the
 /// nave at 1280x1024, 0.86-0.91 on the cathedral, 0.93-1.02 on the dragon). The results
 /// are the same; `skip_empty = false` marches every sample.
+///
+/// Before the march in order, each pixel tests every [`SPARSE_STRIDE`]th sample where
+/// that changes no result (`sparse_first`; on lavapipe at 1280x1024, 0.76-0.79 of the time
+/// without on the nave, 0.58-0.60 on the cathedral, 0.98-1.00 on the dragon).
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
     tiles_base: wgpu::ComputePipeline,
@@ -192,6 +211,9 @@ pub struct SsroPass {
     tiles: std::sync::Mutex<Option<wgpu::Buffer>>,
     /// Skip empty space with min-depth tiles (on by default).
     pub skip_empty: bool,
+    /// Test every [`SPARSE_STRIDE`]th sample of a march first (on by default; the same
+    /// results).
+    pub sparse_first: bool,
 }
 
 /// The storage format of the visibility output.
@@ -253,6 +275,7 @@ impl SsroPass {
                 no_layer2,
                 tiles: std::sync::Mutex::new(None),
                 skip_empty: true,
+                sparse_first: true,
             }
         })
     }
@@ -312,6 +335,9 @@ impl SsroPass {
             (skip, floats) = (SkipTiles::zeroed(), 0);
         }
         let floats = floats.max(1);
+        if self.sparse_first {
+            skip.sparse = SPARSE_STRIDE;
+        }
         let tiles = {
             // A panic elsewhere cannot leave the cached buffer half made.
             let mut cached = self.tiles.lock().unwrap_or_else(|e| e.into_inner());

@@ -347,16 +347,34 @@ fn a_wrong_output_format_is_an_error_not_a_panic() {
 }
 
 #[test]
-fn skipping_empty_space_changes_no_pixel() {
-    let Some(ctx) = context_or_skip("skipping_empty_space_changes_no_pixel") else {
+fn skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel() {
+    let Some(ctx) =
+        context_or_skip("skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel")
+    else {
         return;
     };
-    let skipping = SsroPass::new(&ctx.device).unwrap();
-    assert!(skipping.skip_empty, "the skip is on by default");
-    let mut plain = SsroPass::new(&ctx.device).unwrap();
-    plain.skip_empty = false;
+    // The pass as made (both on), each alone, and the plain march in order.
+    let pass = |skip_empty, sparse_first| {
+        let mut p = SsroPass::new(&ctx.device).unwrap();
+        (p.skip_empty, p.sparse_first) = (skip_empty, sparse_first);
+        p
+    };
+    let made = SsroPass::new(&ctx.device).unwrap();
+    assert!(made.skip_empty, "the skip is on by default");
+    assert!(
+        made.sparse_first,
+        "the sparse samples are tested first by default"
+    );
+    let variants = [
+        ("both", made),
+        ("skip", pass(true, false)),
+        ("sparse", pass(false, true)),
+    ];
+    let plain = pass(false, false);
     // A width that is no multiple of the tiles, and steps that build 8, 16 and 32 px
-    // tiles, or none (the fade edge policy).
+    // tiles, or none (the fade edge policy); slabs and the clamp policy, where the
+    // sparse samples must not be tested first (a blocked sample may be passed behind, or
+    // the march reads beyond the image).
     let (w, h) = (203, 157);
     let mut compared = 0;
     for name in builtin::SCENES {
@@ -364,35 +382,41 @@ fn skipping_empty_space_changes_no_pixel() {
         let cam = b.scene.default_camera(w, h).unwrap();
         let bvh = ssro_cpu::SceneBvh::build(&b.scene).unwrap();
         let g = ssro_cpu::render_gbuffer(&bvh, &cam, None).unwrap();
-        for (step_px, edge) in [
-            (1.0, ssro_core::EdgePolicy::Visible),
-            (4.0, ssro_core::EdgePolicy::Visible),
-            (8.0, ssro_core::EdgePolicy::Visible),
-            (12.0, ssro_core::EdgePolicy::Visible),
-            (4.0, ssro_core::EdgePolicy::Fade),
+        use ssro_core::EdgePolicy::{Clamp, Fade, Visible};
+        for (step_px, edge, thickness) in [
+            (1.0, Visible, f32::INFINITY),
+            (4.0, Visible, f32::INFINITY),
+            (8.0, Visible, f32::INFINITY),
+            (12.0, Visible, f32::INFINITY),
+            (4.0, Fade, f32::INFINITY),
+            (4.0, Clamp, f32::INFINITY),
+            (4.0, Visible, 0.05 * b.radius),
         ] {
             let params = SsroParams {
                 radius: b.radius,
                 step_px,
                 edge,
+                thickness,
                 ..Default::default()
             };
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
-            let a = ssro_gpu::ssro_on_gbuffer(&ctx, &skipping, &g, &c).unwrap();
             let p = ssro_gpu::ssro_on_gbuffer(&ctx, &plain, &g, &c).unwrap();
-            let differ = a.data.iter().zip(&p.data).filter(|(a, b)| a != b).count();
-            assert_eq!(
-                differ, 0,
-                "{name}, step {step_px}, {edge:?}: {differ} pixels differ"
-            );
             assert!(
                 p.counts().occluded > 100,
                 "{name}, step {step_px}: too few occluded"
             );
-            compared += 1;
+            for (variant, pass) in &variants {
+                let a = ssro_gpu::ssro_on_gbuffer(&ctx, pass, &g, &c).unwrap();
+                let differ = a.data.iter().zip(&p.data).filter(|(a, b)| a != b).count();
+                assert_eq!(
+                    differ, 0,
+                    "{variant}: {name}, step {step_px}, {edge:?}, thickness {thickness}: {differ} pixels differ"
+                );
+                compared += 1;
+            }
         }
     }
-    assert_eq!(compared, 3 * 5);
+    assert_eq!(compared, 3 * 7 * 3);
 }
 
 /// The knot's G-buffer, both layers, as the G-buffer pass writes it with `formats`.

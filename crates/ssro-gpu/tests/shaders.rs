@@ -204,12 +204,12 @@ fn the_skip_constants_and_tile_layout_are_the_cores() {
     ] {
         assert_eq!(constant(&module, name), rust, "{name}");
     }
-    // The uniform the Rust side writes (`SkipTiles` in ssro-gpu's ssro.rs): two flags,
-    // padding, then two tables of four u32s each, in this order.
+    // The uniform the Rust side writes (`SkipTiles` in ssro-gpu's ssro.rs): two flags, the
+    // sparse stride, padding, then two tables of four u32s each, in this order.
     let skip_tiles = [
         "enabled",
         "long_enabled",
-        "_pad0",
+        "sparse",
         "_pad1",
         "window",
         "long",
