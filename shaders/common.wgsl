@@ -230,15 +230,15 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         lines = ray_lines(c);
         sb = skip_ball(p, c.radius, lines);
     }
-    // Where no sample has a known back and the edge policy is EDGE_VISIBLE, the verdict
-    // is Occluded exactly when some sample inside the image blocks, so the samples may be
-    // tested in any order (ssro_core::ssro::march). Samples sparse - 1, 2 sparse - 1, ...
-    // are then tested first (sparse_stride(), a power of two, or 0 for none): a blocker
-    // is usually a run of samples, which they find in a fraction of the steps. The march
-    // below leaves out those they tested (i below tested_below).
+    // Where no sample has a known back, a sample inside the image that blocks makes the
+    // verdict Occluded under every edge policy, and one that does not block changes
+    // nothing (ssro_core::ssro::march). Samples sparse - 1, 2 sparse - 1, ... inside the
+    // image are then tested first (sparse_stride(), a power of two, or 0 for none): a
+    // blocker is usually a run of samples, which they find in a fraction of the steps.
+    // The march below leaves out those they tested (i below tested_below).
     let sparse = sparse_stride();
     var tested_below = 0u;
-    if (sparse > 1u && c.edge == EDGE_VISIBLE && !has_slabs(c) && c.layer2 == 0u) {
+    if (sparse > 1u && !has_slabs(c) && c.layer2 == 0u) {
         var i = sparse - 1u;
         loop {
             if (i >= count) {

@@ -175,11 +175,12 @@ struct SkipTiles {
 const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 
 /// The stride of the samples a march tests first where [`SsroPass::sparse_first`] is set:
-/// samples `SPARSE_STRIDE - 1`, `2 SPARSE_STRIDE - 1`, ... before the march in order.
+/// samples `SPARSE_STRIDE - 1`, `2 SPARSE_STRIDE - 1`, ... inside the image, before the
+/// march in order, which leaves them out.
 ///
-/// With no known backs (no slabs, no second layer) and the `Visible` edge policy, a pixel
-/// is occluded exactly when some sample of its march blocks (`ssro_core::ssro::march`),
-/// so the order changes no result. A blocker is usually a run of samples, and a GPU's
+/// With no known backs (no slabs, no second layer), a sample inside the image that blocks
+/// makes the pixel occluded under every edge policy, and one that does not changes nothing
+/// (`ssro_core::ssro::march`), so the order changes no result. A blocker is usually a run of samples, and a GPU's
 /// threads march in groups that take as long as their longest march: the sparse samples
 /// end an occluded march in a fraction of the steps. The CPU pass gets the same from its
 /// neighbours' blockers (`ssro_cpu::CpuSsro::probes`), which a GPU thread does not know.

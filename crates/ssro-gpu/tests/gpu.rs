@@ -372,9 +372,9 @@ fn skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel() {
     ];
     let plain = pass(false, false);
     // A width that is no multiple of the tiles, and steps that build 8, 16 and 32 px
-    // tiles, or none (the fade edge policy); slabs and the clamp policy, where the
-    // sparse samples must not be tested first (a blocked sample may be passed behind, or
-    // the march reads beyond the image).
+    // tiles, or none (the fade and clamp edge policies, where the march in order decides
+    // at the first sample outside the image, after the sparse ones); slabs, where the
+    // sparse samples must not be tested first (a blocked sample may be passed behind).
     let (w, h) = (203, 157);
     let mut compared = 0;
     for name in builtin::SCENES {
