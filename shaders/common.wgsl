@@ -188,6 +188,35 @@ fn outside_image(t: vec2<f32>, c: SsroConstants) -> bool {
     return t.x < 0.0 || t.y < 0.0 || t.x >= f32(c.width) || t.y >= f32(c.height);
 }
 
+// ssro_core::ssro::passes_behind: whether the ray passes behind the blocking sample of
+// depth zi at texel t (floored; beyond the image where outside, read at the border
+// texel), which stands for a surface that ends at its slab's back or at the second layer,
+// whichever is nearer. False where the sample has no known back (the plain method).
+fn passes_behind(p: vec3<f32>, n: vec3<f32>, cos_t: f32, zi: f32, t: vec2<f32>, outside: bool, proj: Projection, c: SsroConstants) -> bool {
+    let tx = u32(clamp(t.x, 0.0, f32(c.width - 1u)));
+    let ty = u32(clamp(t.y, 0.0, f32(c.height - 1u)));
+    var back = F32_MAX;
+    if (has_slabs(c)) {
+        back = slab_back_depth(zi, c);
+    }
+    if (c.layer2 != 0u) {
+        let z2 = load_depth2(tx, ty);
+        if (z2 > NO_SURFACE) {
+            back = min(back, z2);
+        }
+    }
+    if (!(back < F32_MAX)) {
+        return false;
+    }
+    var pb: vec3<f32>;
+    if (outside) {
+        pb = reconstruct_virtual(t, back, proj);
+    } else {
+        pb = reconstruct(tx, ty, back, proj);
+    }
+    return is_blocked(n, pb - p, cos_t, F32_MAX);
+}
+
 // ssro_core::ssro::visibility: the Visibility code of pixel (x, y).
 fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     let w = c.width;
@@ -230,15 +259,15 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         lines = ray_lines(c);
         sb = skip_ball(p, c.radius, lines);
     }
-    // Where no sample has a known back, a sample inside the image that blocks makes the
-    // verdict Occluded under every edge policy, and one that does not block changes
+    // A sample inside the image that blocks, where the ray does not pass behind it,
+    // makes the verdict Occluded under every edge policy, and any other sample changes
     // nothing (ssro_core::ssro::march). Samples sparse - 1, 2 sparse - 1, ... inside the
     // image are then tested first (sparse_stride(), a power of two, or 0 for none): a
     // blocker is usually a run of samples, which they find in a fraction of the steps.
     // The march below leaves out those they tested (i below tested_below).
     let sparse = sparse_stride();
     var tested_below = 0u;
-    if (sparse > 1u && !has_slabs(c) && c.layer2 == 0u) {
+    if (sparse > 1u) {
         var i = sparse - 1u;
         loop {
             if (i >= count) {
@@ -252,7 +281,8 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             let ty = u32(t.y);
             if (tx != x || ty != y) {
                 let zi = load_depth(tx, ty);
-                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
+                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)
+                    && !passes_behind(p, n, cos_t, zi, t, false, proj, c)) {
                     return VIS_OCCLUDED;
                 }
             }
@@ -317,26 +347,9 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             pi = reconstruct(tx, ty, zi, proj);
         }
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
-            var back = F32_MAX;
-            if (has_slabs(c)) {
-                back = slab_back_depth(zi, c);
-            }
-            if (c.layer2 != 0u) {
-                let z2 = load_depth2(tx, ty);
-                if (z2 > NO_SURFACE) {
-                    back = min(back, z2);
-                }
-            }
-            if (back < F32_MAX) {
-                var pb: vec3<f32>;
-                if (outside) {
-                    pb = reconstruct_virtual(t, back, proj);
-                } else {
-                    pb = reconstruct(tx, ty, back, proj);
-                }
-                if (is_blocked(n, pb - p, cos_t, F32_MAX)) {
-                    continue;
-                }
+            // Behind the sample's surface the ray is free.
+            if (passes_behind(p, n, cos_t, zi, t, outside, proj, c)) {
+                continue;
             }
             return VIS_OCCLUDED;
         }

@@ -800,12 +800,14 @@ impl SkipBall {
 /// monotone along a line and the image is convex). So the samples may be tested in any
 /// order; the CPU pass tests a guessed one first (`ssro_cpu::lanes::Guesses`).
 ///
-/// Under the other edge policies, with no known back, a sample inside the image that
-/// blocks still makes the verdict Occluded (the loop meets it before the first sample
-/// outside, where those policies decide), and a sample that does not block changes
-/// nothing. So a march may test samples inside the image first, return Occluded where one
-/// blocks, and leave out of the march in order those that did not: the GPU pass tests
-/// every `ssro_gpu::SPARSE_STRIDE`th sample first that way.
+/// More generally, under every edge policy and with known backs or without, a sample
+/// inside the image that blocks, where the ray does not pass behind it ([`passes_behind`],
+/// which asks nothing of the other samples), makes the verdict Occluded: the loop meets it
+/// before the first sample outside, where the other policies decide, unless it has
+/// returned Occluded before. Any other sample changes nothing. So a march may test samples
+/// inside the image first, return Occluded where one decides so, and leave out of the
+/// march in order those that did not: the GPU pass tests every
+/// `ssro_gpu::SPARSE_STRIDE`th sample first that way.
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,

@@ -619,8 +619,8 @@ fn march_group<T: Tally, const GATHER: bool>(
     let mut next_test = if window.is_some() { WINDOW } else { u32::MAX };
     // The step at which each lane was found blocked, or -1: the next groups' guesses.
     let mut found = splat(Guesses::NONE);
-    // Probes only where any blocking sample decides: with a known back, a later
-    // sample's verdict could differ from the first's.
+    // Probes only where any blocking sample decides: with a known back the ray may pass
+    // behind a blocking sample, which the probe does not test.
     let probing = guesses.filter(|_| !backs);
     // Only where every marching lane has a guess: where one has none (its neighbours
     // found no blocker), it is likely to march to its end anyway, and the group with it.

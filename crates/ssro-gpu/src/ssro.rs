@@ -178,8 +178,8 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 /// samples `SPARSE_STRIDE - 1`, `2 SPARSE_STRIDE - 1`, ... inside the image, before the
 /// march in order, which leaves them out.
 ///
-/// With no known backs (no slabs, no second layer), a sample inside the image that blocks
-/// makes the pixel occluded under every edge policy, and one that does not changes nothing
+/// A sample inside the image that blocks, where the ray does not pass behind it, makes the
+/// pixel occluded under every edge policy, and any other sample changes nothing
 /// (`ssro_core::ssro::march`), so the order changes no result. A blocker is usually a run of samples, and a GPU's
 /// threads march in groups that take as long as their longest march: the sparse samples
 /// end an occluded march in a fraction of the steps. The CPU pass gets the same from its

@@ -373,30 +373,35 @@ fn skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel() {
     let plain = pass(false, false);
     // A width that is no multiple of the tiles, and steps that build 8, 16 and 32 px
     // tiles, or none (the fade and clamp edge policies, where the march in order decides
-    // at the first sample outside the image, after the sparse ones); slabs, where the
-    // sparse samples must not be tested first (a blocked sample may be passed behind).
+    // at the first sample outside the image, after the sparse ones); slabs and the second
+    // layer, where a sparse sample that blocks decides only if the ray does not pass
+    // behind it.
     let (w, h) = (203, 157);
     let mut compared = 0;
     for name in builtin::SCENES {
         let b = builtin::scene(name).unwrap();
         let cam = b.scene.default_camera(w, h).unwrap();
         let bvh = ssro_cpu::SceneBvh::build(&b.scene).unwrap();
-        let g = ssro_cpu::render_gbuffer(&bvh, &cam, None).unwrap();
+        let g = ssro_cpu::render_gbuffer_layers(&bvh, &cam, true, None).unwrap();
         use ssro_core::EdgePolicy::{Clamp, Fade, Visible};
-        for (step_px, edge, thickness) in [
-            (1.0, Visible, f32::INFINITY),
-            (4.0, Visible, f32::INFINITY),
-            (8.0, Visible, f32::INFINITY),
-            (12.0, Visible, f32::INFINITY),
-            (4.0, Fade, f32::INFINITY),
-            (4.0, Clamp, f32::INFINITY),
-            (4.0, Visible, 0.05 * b.radius),
+        let inf = f32::INFINITY;
+        for (step_px, edge, thickness, second_layer) in [
+            (1.0, Visible, inf, false),
+            (4.0, Visible, inf, false),
+            (8.0, Visible, inf, false),
+            (12.0, Visible, inf, false),
+            (4.0, Fade, inf, false),
+            (4.0, Clamp, inf, false),
+            (4.0, Visible, 0.05 * b.radius, false),
+            (4.0, Visible, inf, true),
+            (4.0, Clamp, 0.05 * b.radius, true),
         ] {
             let params = SsroParams {
                 radius: b.radius,
                 step_px,
                 edge,
                 thickness,
+                second_layer,
                 ..Default::default()
             };
             let c = SsroConstants::new(&params, &cam.projection()).unwrap();
@@ -410,13 +415,13 @@ fn skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel() {
                 let differ = a.data.iter().zip(&p.data).filter(|(a, b)| a != b).count();
                 assert_eq!(
                     differ, 0,
-                    "{variant}: {name}, step {step_px}, {edge:?}, thickness {thickness}: {differ} pixels differ"
+                    "{variant}: {name}, step {step_px}, {edge:?}, thickness {thickness}, second layer {second_layer}: {differ} pixels differ"
                 );
                 compared += 1;
             }
         }
     }
-    assert_eq!(compared, 3 * 7 * 3);
+    assert_eq!(compared, 3 * 9 * 3);
 }
 
 /// The knot's G-buffer, both layers, as the G-buffer pass writes it with `formats`.
