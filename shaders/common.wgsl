@@ -261,13 +261,16 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
     }
     // A sample inside the image that blocks, where the ray does not pass behind it,
     // makes the verdict Occluded under every edge policy, and any other sample changes
-    // nothing (ssro_core::ssro::march). Samples sparse - 1, 2 sparse - 1, ... inside the
-    // image are then tested first (sparse_stride(), a power of two, or 0 for none): a
-    // blocker is usually a run of samples, which they find in a fraction of the steps.
-    // The march below leaves out those they tested (i below tested_below).
+    // nothing (ssro_core::ssro::march). Where no sample has a known back (no slabs, no
+    // second layer), samples sparse - 1, 2 sparse - 1, ... inside the image are then
+    // tested first (sparse_stride(), a power of two, or 0 for none): a blocker is usually
+    // a run of samples, which they find in a fraction of the steps. The march below
+    // leaves out those they tested (i below tested_below). With passes_behind in this
+    // loop as well, the pass took 5-14% longer on lavapipe where no sample has a back.
     let sparse = sparse_stride();
+    let backs = has_slabs(c) || c.layer2 != 0u;
     var tested_below = 0u;
-    if (sparse > 1u) {
+    if (sparse > 1u && !backs) {
         var i = sparse - 1u;
         loop {
             if (i >= count) {
@@ -281,8 +284,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             let ty = u32(t.y);
             if (tx != x || ty != y) {
                 let zi = load_depth(tx, ty);
-                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)
-                    && !passes_behind(p, n, cos_t, zi, t, false, proj, c)) {
+                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
                     return VIS_OCCLUDED;
                 }
             }

@@ -806,8 +806,8 @@ impl SkipBall {
 /// before the first sample outside, where the other policies decide, unless it has
 /// returned Occluded before. Any other sample changes nothing. So a march may test samples
 /// inside the image first, return Occluded where one decides so, and leave out of the
-/// march in order those that did not: the GPU pass tests every
-/// `ssro_gpu::SPARSE_STRIDE`th sample first that way.
+/// march in order those that did not: where no sample has a known back, the GPU pass
+/// tests every `ssro_gpu::SPARSE_STRIDE`th sample first that way.
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,

@@ -176,7 +176,8 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 
 /// The stride of the samples a march tests first where [`SsroPass::sparse_first`] is set:
 /// samples `SPARSE_STRIDE - 1`, `2 SPARSE_STRIDE - 1`, ... inside the image, before the
-/// march in order, which leaves them out.
+/// march in order, which leaves them out; only where no sample has a known back (no slabs,
+/// no second layer).
 ///
 /// A sample inside the image that blocks, where the ray does not pass behind it, makes the
 /// pixel occluded under every edge policy, and any other sample changes nothing

@@ -374,8 +374,8 @@ fn skipping_empty_space_and_testing_sparse_samples_first_change_no_pixel() {
     // A width that is no multiple of the tiles, and steps that build 8, 16 and 32 px
     // tiles, or none (the fade and clamp edge policies, where the march in order decides
     // at the first sample outside the image, after the sparse ones); slabs and the second
-    // layer, where a sparse sample that blocks decides only if the ray does not pass
-    // behind it.
+    // layer, where the sparse samples are not tested first (a blocked sample may be
+    // passed behind).
     let (w, h) = (203, 157);
     let mut compared = 0;
     for name in builtin::SCENES {
