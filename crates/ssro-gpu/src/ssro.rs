@@ -181,9 +181,9 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 ///
 /// A sample inside the image that blocks, where the ray does not pass behind it, makes the
 /// pixel occluded under every edge policy, and any other sample changes nothing
-/// (`ssro_core::ssro::march`), so the order changes no result. A blocker is usually a run of samples, and a GPU's
-/// threads march in groups that take as long as their longest march: the sparse samples
-/// end an occluded march in a fraction of the steps. The CPU pass gets the same from its
+/// (`ssro_core::ssro::march`), so the order changes no result. A blocker is usually a run
+/// of samples, and a GPU's threads march in groups that take as long as their longest
+/// march: the sparse samples end an occluded march in a fraction of the steps. The CPU pass gets the same from its
 /// neighbours' blockers (`ssro_cpu::CpuSsro::probes`), which a GPU thread does not know.
 /// A power of two: the shader finds the samples it has tested by a mask.
 pub const SPARSE_STRIDE: u32 = 8;
