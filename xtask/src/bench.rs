@@ -97,6 +97,9 @@ fn measure_interleaved<const N: usize>(
 struct Gpu {
     ctx: GpuContext,
     pass: ssro_gpu::SsroPass,
+    /// The same pass without its sparse samples first (`sparse_first = false`), timed
+    /// beside it on the bench's cases.
+    no_sparse: ssro_gpu::SsroPass,
     queries: Option<wgpu::QuerySet>,
 }
 
@@ -113,6 +116,8 @@ impl Gpu {
             }
         };
         let pass = ssro_gpu::SsroPass::new(&ctx.device)?;
+        let mut no_sparse = ssro_gpu::SsroPass::new(&ctx.device)?;
+        no_sparse.sparse_first = false;
         let queries = ctx
             .features
             .contains(wgpu::Features::TIMESTAMP_QUERY)
@@ -123,7 +128,12 @@ impl Gpu {
                     count: 2,
                 })
             });
-        Ok(Some(Gpu { ctx, pass, queries }))
+        Ok(Some(Gpu {
+            ctx,
+            pass,
+            no_sparse,
+            queries,
+        }))
     }
 
     fn timing_method(&self) -> &'static str {
@@ -134,8 +144,16 @@ impl Gpu {
         }
     }
 
-    /// Times the SSRO pass on `g` and returns its visibility too.
-    fn ssro(&self, g: &GBuffer, c: &SsroConstants, reps: usize) -> Result<(Stat, VisibilityMap)> {
+    /// Times the SSRO pass on `g` and returns its visibility too; with `beside`, also the
+    /// pass without its sparse samples, alternated rep by rep, whose visibility must be
+    /// the same bit for bit.
+    fn ssro(
+        &self,
+        g: &GBuffer,
+        c: &SsroConstants,
+        reps: usize,
+        beside: bool,
+    ) -> Result<(Stat, Option<Stat>, VisibilityMap)> {
         let ctx = &self.ctx;
         let up = ssro_gpu::upload_gbuffer(ctx, g)?;
         let out = ctx.device.create_texture(&wgpu::TextureDescriptor {
@@ -170,7 +188,7 @@ impl Gpu {
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
-        let once = || -> Result<f64> {
+        let once = |pass: &ssro_gpu::SsroPass| -> Result<f64> {
             let mut enc = ctx.device.create_command_encoder(&Default::default());
             let ts = self
                 .queries
@@ -186,8 +204,7 @@ impl Gpu {
                 output: &views[2],
                 depth2: d2.as_ref(),
             };
-            self.pass
-                .record_timed(&ctx.device, &mut enc, &inputs, c, &decode, ts)?;
+            pass.record_timed(&ctx.device, &mut enc, &inputs, c, &decode, ts)?;
             if let Some(q) = &self.queries {
                 enc.resolve_query_set(q, 0..2, &resolve, 0);
                 enc.copy_buffer_to_buffer(&resolve, 0, &read, 0, 16);
@@ -214,13 +231,27 @@ impl Gpu {
                 ticks[1].saturating_sub(ticks[0]) as f64 * ctx.queue.get_timestamp_period() as f64;
             Ok(ns * 1e-6)
         };
-        once()?;
-        let mut t = vec![];
+        let passes: &[&ssro_gpu::SsroPass] = if beside {
+            &[&self.pass, &self.no_sparse]
+        } else {
+            &[&self.pass]
+        };
+        for p in passes {
+            once(p)?;
+        }
+        let mut t = vec![vec![]; passes.len()];
         for _ in 0..reps.max(1) {
-            t.push(once()?);
+            for (p, t) in passes.iter().zip(&mut t) {
+                t.push(once(p)?);
+            }
         }
         let vis = ssro_gpu::ssro_on_gbuffer(ctx, &self.pass, g, c)?;
-        Ok((stat(t), vis))
+        if beside && ssro_gpu::ssro_on_gbuffer(ctx, &self.no_sparse, g, c)? != vis {
+            bail!("the GPU pass's visibility changes without its sparse samples");
+        }
+        let mut t = t.into_iter().map(stat);
+        let first = t.next().expect("one pass at least");
+        Ok((first, t.next(), vis))
     }
 }
 
@@ -262,6 +293,8 @@ struct Row {
     cpu_ssro_ms: Stat,
     cpu_plain_march_ms: Stat,
     gpu_ssro_ms: Option<Stat>,
+    /// The GPU pass without its sparse samples first, on the bench's cases.
+    gpu_ssro_no_sparse_ms: Option<Stat>,
     cpu_frame_ms: Stat,
     gpu_frame_ms: Option<Stat>,
     reference_ms: Stat,
@@ -400,9 +433,10 @@ fn row(
     } else {
         Stat::default()
     };
-    let (mut gpu_ssro, mut gpu_frame, mut mismatch) = (None, None, None);
+    let (mut gpu_ssro, mut gpu_no_sparse, mut gpu_frame, mut mismatch) = (None, None, None, None);
     if let Some(gpu) = gpu {
-        let (s, gvis) = gpu.ssro(&g, &k, reps)?;
+        let (s, no_sparse, gvis) = gpu.ssro(&g, &k, reps, frames)?;
+        gpu_no_sparse = no_sparse;
         let m = ssro_conformance::run::mismatches(&vis, &gvis, &g, &k);
         if !m.unexplained.is_empty() {
             bail!(
@@ -434,6 +468,7 @@ fn row(
         cpu_ssro_ms: cpu_ssro,
         cpu_plain_march_ms: cpu_plain,
         gpu_ssro_ms: gpu_ssro,
+        gpu_ssro_no_sparse_ms: gpu_no_sparse,
         cpu_frame_ms: cpu_frame,
         gpu_frame_ms: gpu_frame,
         reference_ms,
@@ -687,7 +722,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             }],
         )?;
         let gpu_ms = match &gpu {
-            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5))?.0.median),
+            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false)?.0.median),
             None => None,
         };
         by_tris.push(json!({ "triangles": p.scene.triangle_count(), "cpu_ssro_ms": ssro, "reference_ms": reference, "gpu_ssro_ms": gpu_ms }));
@@ -742,14 +777,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let reads = ssro_cpu::CpuSsro::new().depth_reads;
     let mut table = String::new();
     table += &format!(
-        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results).\n\n",
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results); \"GPU without sparse samples\": the same pass with `sparse_first = false`, alternated with it rep by rep, its visibility checked equal.\n\n",
         cpu.nominal_ghz,
         measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     for r in &rows {
         let bound_ms = bound_ms_of(r);
@@ -757,10 +792,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let own_ms = own_bound_ms_of(r);
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
-            f(&r.gpu_ssro_ms), r.reference_ms.median, r.speedup_vs_reference,
+            f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
             r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );

@@ -161,8 +161,25 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         surface > 0 && away <= occluded && occluded <= surface,
         "{surface} {occluded} {away}"
     );
+    // Where the GPU pass was timed, so was it without its sparse samples.
+    assert_eq!(
+        case["gpu_ssro_ms"].is_null(),
+        case["gpu_ssro_no_sparse_ms"].is_null(),
+        "{case}"
+    );
     // The work table has a row per case.
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
+    // The main table's rows have a cell for every column of its header.
+    let main: Vec<&str> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| case | size | step |"))
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    let cells = |l: &str| l.matches('|').count();
+    assert!(main.len() >= 3, "{md}");
+    for l in &main[1..] {
+        assert_eq!(cells(l), cells(main[0]), "{l}");
+    }
     let work_rows = md
         .lines()
         .skip_while(|l| !l.starts_with("| case | surface px | early exits |"))
