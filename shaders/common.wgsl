@@ -189,12 +189,11 @@ fn outside_image(t: vec2<f32>, c: SsroConstants) -> bool {
 }
 
 // ssro_core::ssro::passes_behind: whether the ray passes behind the blocking sample of
-// depth zi at texel t (floored; beyond the image where outside, read at the border
-// texel), which stands for a surface that ends at its slab's back or at the second layer,
-// whichever is nearer. False where the sample has no known back (the plain method).
-fn passes_behind(p: vec3<f32>, n: vec3<f32>, cos_t: f32, zi: f32, t: vec2<f32>, outside: bool, proj: Projection, c: SsroConstants) -> bool {
-    let tx = u32(clamp(t.x, 0.0, f32(c.width - 1u)));
-    let ty = u32(clamp(t.y, 0.0, f32(c.height - 1u)));
+// depth zi read at texel (tx, ty) for the march's texel t (floored; beyond the image
+// where outside, read at the border texel), which stands for a surface that ends at its
+// slab's back or at the second layer, whichever is nearer. False where the sample has no
+// known back (the plain method).
+fn passes_behind(p: vec3<f32>, n: vec3<f32>, cos_t: f32, zi: f32, t: vec2<f32>, tx: u32, ty: u32, outside: bool, proj: Projection, c: SsroConstants) -> bool {
     var back = F32_MAX;
     if (has_slabs(c)) {
         back = slab_back_depth(zi, c);
@@ -350,7 +349,7 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
         if (is_blocked(n, pi - p, cos_t, c.radius)) {
             // Behind the sample's surface the ray is free.
-            if (passes_behind(p, n, cos_t, zi, t, outside, proj, c)) {
+            if (passes_behind(p, n, cos_t, zi, t, tx, ty, outside, proj, c)) {
                 continue;
             }
             return VIS_OCCLUDED;

@@ -793,21 +793,18 @@ impl SkipBall {
 
 /// The march of [`visibility`], reporting to an observer.
 ///
-/// Where no sample has a known back (no slabs, no second layer: [`has_slabs`] false and
-/// `layer2` off) and the edge policy is [`EDGE_VISIBLE`], the verdict is Occluded exactly
-/// when some sample `i < count` inside the image blocks: the loop returns at the first
-/// that does, and the samples inside the image are a prefix of the march (positions are
-/// monotone along a line and the image is convex). So the samples may be tested in any
-/// order; the CPU pass tests a guessed one first (`ssro_cpu::lanes::Guesses`).
-///
-/// More generally, under every edge policy and with known backs or without, a sample
-/// inside the image that blocks, where the ray does not pass behind it ([`passes_behind`],
-/// which asks nothing of the other samples), makes the verdict Occluded: the loop meets it
-/// before the first sample outside, where the other policies decide, unless it has
-/// returned Occluded before. Any other sample changes nothing. So a march may test samples
-/// inside the image first, return Occluded where one decides so, and leave out of the
-/// march in order those that did not: where no sample has a known back, the GPU pass
-/// tests every `ssro_gpu::SPARSE_STRIDE`th sample first that way.
+/// Under every edge policy, a sample inside the image that blocks, where the ray does not
+/// pass behind it ([`passes_behind`], which asks nothing of the other samples), makes the
+/// verdict Occluded: the samples inside the image are a prefix of the march (positions
+/// are monotone along a line and the image is convex), so the loop meets it before the
+/// first sample outside, where the other policies decide, unless it has returned Occluded
+/// before. Any other sample changes nothing. So a march may test samples inside the image
+/// first, return Occluded where one decides so, and leave out of the march in order those
+/// that did not. Where no sample has a known back (no slabs, no second layer:
+/// [`has_slabs`] false and `layer2` off), every blocking sample decides, and with
+/// [`EDGE_VISIBLE`] the verdict is Occluded exactly when some sample `i < count` inside
+/// the image blocks. The CPU pass then tests guessed samples first
+/// (`ssro_cpu::lanes::Guesses`), the GPU pass every `ssro_gpu::SPARSE_STRIDE`th.
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,

@@ -699,12 +699,10 @@ fn march_group<T: Tally, const GATHER: bool>(
         // A sample on the pixel's own texel is read and tested where the scalar loop
         // passes over it: its `w` is exactly zero (the same operations give `P`), so it
         // never blocks.
-        let reads = live;
+        let hit = screen.blocked(&cur, live, st, c);
         let Fetched {
             tx, ty, texel, z, ..
         } = cur;
-        let (fx, fy) = (tx.round_float(), ty.round_float());
-        let hit = screen.blocked(fx, fy, z, reads, st, c);
         let mut blocked = hit.to_bitmask();
         if blocked == 0 {
             i += 1;
@@ -799,8 +797,7 @@ fn probe<T: Tally, const GATHER: bool>(
             continue;
         }
         let f = Fetched::of::<GATHER>(texels, at, s, st, c, want);
-        let (fx, fy) = (f.tx.round_float(), f.ty.round_float());
-        let hit = screen.blocked(fx, fy, f.z, want & f.inside, st, c);
+        let hit = screen.blocked(&f, want & f.inside, st, c);
         *live &= !hit;
         *found = hit.select(at, *found);
         tally.step();
@@ -1095,19 +1092,12 @@ impl Screen {
         z.simd_gt(F32s::ZERO) & (near & cone | !zt.simd_lt(splat(SCREEN_LIMIT)))
     }
 
-    /// The lanes of `reads` whose samples block ([`blocked_lanes`]), with `st`'s point,
-    /// normal and cone: the exact test only where the screen lets a lane through (few
-    /// steps), else none.
+    /// The lanes of `reads` whose samples `f` block ([`blocked_lanes`]), with `st`'s
+    /// point, normal and cone: the exact test only where the screen lets a lane through
+    /// (few steps), else none.
     #[inline(always)]
-    fn blocked(
-        &self,
-        x: F32s,
-        y: F32s,
-        z: F32s,
-        reads: F32s,
-        st: &Starts,
-        c: &SsroConstants,
-    ) -> F32s {
+    fn blocked(&self, f: &Fetched, reads: F32s, st: &Starts, c: &SsroConstants) -> F32s {
+        let (x, y, z) = (f.tx.round_float(), f.ty.round_float(), f.z);
         let may = reads & self.may_block(x, y, z, st.p, st.n, st.cos_t);
         if may.to_bitmask() == 0 {
             return F32s::ZERO;
