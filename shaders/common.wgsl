@@ -216,10 +216,52 @@ fn passes_behind(p: vec3<f32>, n: vec3<f32>, cos_t: f32, zi: f32, t: vec2<f32>, 
     return is_blocked(n, pb - p, cos_t, F32_MAX);
 }
 
+// ssro_cpu::lanes::march_group's empty-space tests, for the march in order from sample
+// *i of a march of count samples (from s along d, start offset j): every SKIP_WINDOW-th
+// sample from the SKIP_WINDOW-th on, where the tiles are (sp.valid), the samples ahead are
+// tested, the long window first after a test that passed (*chained), then the usual one,
+// and those that cannot block are left out. Returns the end of the next run of samples to
+// visit, from the new *i to the next test, or 0 where the march has no samples left, or
+// leaves the image among those skipped. A skip moves on by whole windows, so every test
+// comes at a multiple of SKIP_WINDOW.
+fn next_run(i: ptr<function, u32>, chained: ptr<function, bool>, count: u32, s: vec2<f32>, d: vec2<f32>, j: f32, sp: SkipPlane, sb: SkipBall, lines: RayLines, c: SsroConstants) -> u32 {
+    loop {
+        if (*i >= count) {
+            return 0u;
+        }
+        if (!sp.valid || *i < SKIP_WINDOW) {
+            break;
+        }
+        var k = SKIP_NONE;
+        var n = SKIP_WINDOW;
+        if (*chained && long_tiles()) {
+            k = skip_window(s, d, j, *i, count, SKIP_LONG_WINDOW, long_table(), sp, sb, lines, c);
+            n = SKIP_LONG_WINDOW;
+        }
+        if (k == SKIP_NONE) {
+            k = skip_window(s, d, j, *i, count, SKIP_WINDOW, window_table(), sp, sb, lines, c);
+            n = SKIP_WINDOW;
+        }
+        *chained = k != SKIP_NONE;
+        if (k == SKIP_LEAVES) {
+            return 0u;
+        }
+        if (k == SKIP_NONE) {
+            break;
+        }
+        *i += n;
+    }
+    return min(*i + SKIP_WINDOW, count);
+}
+
+// Whether the march in order leaves out sample k: tested first, at stride sparse (a power
+// of two), below tested_below.
+fn tested_first(k: u32, tested_below: u32, sparse: u32) -> bool {
+    return k < tested_below && (k & (sparse - 1u)) == sparse - 1u;
+}
+
 // ssro_core::ssro::visibility: the Visibility code of pixel (x, y).
 fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
-    let w = c.width;
-    let h = c.height;
     let z = load_depth(x, y);
     if (!(z > NO_SURFACE)) {
         return VIS_NO_SURFACE;
@@ -291,71 +333,86 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
         }
         tested_below = i;
     }
+    // The march in order, leaving out the samples tested first, in runs between the
+    // empty-space tests (next_run), each an inner loop of its own. Lavapipe, which runs
+    // lanes in lockstep, runs the code on both sides of a branch under a mask (by my
+    // reading of its timings): with the tests inside the loop over samples, their code
+    // ran at every sample.
     var i = 0u;
-    // Whether the last test let its samples be skipped: then the next tries the long
-    // window first, and the usual one where that fails, as ssro_cpu::lanes does.
+    // Whether the last test let its samples be skipped (next_run).
     var chained = false;
+    if (c.edge == EDGE_VISIBLE && !backs) {
+        // Occluded exactly where some sample inside the image blocks
+        // (ssro_core::ssro::march): the march ends at the first sample outside, and this
+        // loop has neither the other policies' code nor passes_behind. On lavapipe the
+        // loop below, which has them, took 1.13-1.29 times as long.
+        loop {
+            let end = next_run(&i, &chained, count, s, d, j, sp, sb, lines, c);
+            if (end == 0u) {
+                break;
+            }
+            for (; i < end; i++) {
+                if (tested_first(i, tested_below, sparse)) {
+                    continue;
+                }
+                let t = sample_texel(s, d, j, i, c);
+                if (outside_image(t, c)) {
+                    return VIS_VISIBLE;
+                }
+                let tx = u32(t.x);
+                let ty = u32(t.y);
+                if (tx == x && ty == y) {
+                    continue;
+                }
+                let zi = load_depth(tx, ty);
+                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
+                    return VIS_OCCLUDED;
+                }
+            }
+        }
+        return VIS_VISIBLE;
+    }
     loop {
-        if (i >= count) {
+        let end = next_run(&i, &chained, count, s, d, j, sp, sb, lines, c);
+        if (end == 0u) {
             break;
         }
-        if (sp.valid && i >= SKIP_WINDOW && i % SKIP_WINDOW == 0u) {
-            var k = SKIP_NONE;
-            var n = SKIP_WINDOW;
-            if (chained && long_tiles()) {
-                k = skip_window(s, d, j, i, count, SKIP_LONG_WINDOW, long_table(), sp, sb, lines, c);
-                n = SKIP_LONG_WINDOW;
-            }
-            if (k == SKIP_NONE) {
-                k = skip_window(s, d, j, i, count, SKIP_WINDOW, window_table(), sp, sb, lines, c);
-                n = SKIP_WINDOW;
-            }
-            chained = k != SKIP_NONE;
-            if (k == SKIP_LEAVES) {
-                break;
-            }
-            if (k == SKIP_TAKEN) {
-                i += n - 1u;
+        for (; i < end; i++) {
+            if (tested_first(i, tested_below, sparse)) {
                 continue;
             }
-        }
-        if (i < tested_below && (i & (sparse - 1u)) == sparse - 1u) {
-            continue;
-        }
-        let t = sample_texel(s, d, j, i, c);
-        let outside = outside_image(t, c);
-        if (outside) {
-            if (c.edge == EDGE_FADE && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
+            let t = sample_texel(s, d, j, i, c);
+            let outside = outside_image(t, c);
+            if (outside) {
+                if (c.edge == EDGE_FADE && exit_distance(p, reflection_dir(p, n), d, (f32(i) + j) * c.step_px, proj) < 0.5 * c.radius) {
+                    return VIS_OCCLUDED;
+                }
+                if (c.edge != EDGE_CLAMP) {
+                    return VIS_VISIBLE;
+                }
+            }
+            let tx = u32(clamp(t.x, 0.0, f32(c.width - 1u)));
+            let ty = u32(clamp(t.y, 0.0, f32(c.height - 1u)));
+            if (!outside && tx == x && ty == y) {
+                continue;
+            }
+            let zi = load_depth(tx, ty);
+            if (!(zi > NO_SURFACE)) {
+                continue;
+            }
+            var pi: vec3<f32>;
+            if (outside) {
+                pi = reconstruct_virtual(t, zi, proj);
+            } else {
+                pi = reconstruct(tx, ty, zi, proj);
+            }
+            if (is_blocked(n, pi - p, cos_t, c.radius)) {
+                // Behind the sample's surface the ray is free.
+                if (passes_behind(p, n, cos_t, zi, t, tx, ty, outside, proj, c)) {
+                    continue;
+                }
                 return VIS_OCCLUDED;
             }
-            if (c.edge != EDGE_CLAMP) {
-                break;
-            }
-        }
-        let tx = u32(clamp(t.x, 0.0, f32(w - 1u)));
-        let ty = u32(clamp(t.y, 0.0, f32(h - 1u)));
-        if (!outside && tx == x && ty == y) {
-            continue;
-        }
-        let zi = load_depth(tx, ty);
-        if (!(zi > NO_SURFACE)) {
-            continue;
-        }
-        var pi: vec3<f32>;
-        if (outside) {
-            pi = reconstruct_virtual(t, zi, proj);
-        } else {
-            pi = reconstruct(tx, ty, zi, proj);
-        }
-        if (is_blocked(n, pi - p, cos_t, c.radius)) {
-            // Behind the sample's surface the ray is free.
-            if (passes_behind(p, n, cos_t, zi, t, tx, ty, outside, proj, c)) {
-                continue;
-            }
-            return VIS_OCCLUDED;
-        }
-        continuing {
-            i++;
         }
     }
     return VIS_VISIBLE;

@@ -804,7 +804,9 @@ impl SkipBall {
 /// [`has_slabs`] false and `layer2` off), every blocking sample decides, and with
 /// [`EDGE_VISIBLE`] the verdict is Occluded exactly when some sample `i < count` inside
 /// the image blocks. The CPU pass then tests guessed samples first
-/// (`ssro_cpu::lanes::Guesses`), the GPU pass every `ssro_gpu::SPARSE_STRIDE`th.
+/// (`ssro_cpu::lanes::Guesses`), the GPU pass every `ssro_gpu::SPARSE_STRIDE`th, and the
+/// GPU's march in order, with [`EDGE_VISIBLE`], runs a loop that ends at the first sample
+/// outside, without the other policies' code or [`passes_behind`].
 #[inline(always)]
 pub fn march<R: PixelRays, O: MarchObserver>(
     x: u32,
