@@ -183,8 +183,9 @@ const _: () = assert!(std::mem::size_of::<SkipTiles>() == 48);
 /// pixel occluded under every edge policy, and any other sample changes nothing
 /// (`ssro_core::ssro::march`), so the order changes no result. A blocker is usually a run
 /// of samples, and a GPU's threads march in groups that take as long as their longest
-/// march: the sparse samples end an occluded march in a fraction of the steps. The CPU pass gets the same from its
-/// neighbours' blockers (`ssro_cpu::CpuSsro::probes`), which a GPU thread does not know.
+/// march: the sparse samples end an occluded march in a fraction of the steps. The CPU
+/// pass gets the same from its neighbours' blockers (`ssro_cpu::CpuSsro::probes`), which a
+/// GPU thread does not know.
 /// A power of two: the shader finds the samples it has tested by a mask.
 pub const SPARSE_STRIDE: u32 = 8;
 const _: () = assert!(SPARSE_STRIDE.is_power_of_two());
@@ -195,13 +196,15 @@ const _: () = assert!(SPARSE_STRIDE.is_power_of_two());
 /// before the march build min-depth tiles (as `ssro_cpu::hiz::MinDepthTiles`) into a
 /// buffer the pass keeps, and every `ssro::SKIP_WINDOW`th sample a march reads one of
 /// them. After a test that passed, the next tries `ssro::SKIP_LONG_WINDOW` samples first,
-/// on a second table sized for them (on lavapipe, 0.79-0.85 of the time without them on the
-/// nave at 1280x1024, 0.86-0.91 on the cathedral, 0.93-1.02 on the dragon). The results
-/// are the same; `skip_empty = false` marches every sample.
+/// on a second table sized for them. The results are the same; `skip_empty = false`
+/// marches every sample (on lavapipe at 1280x1024, the skip takes the pass to 0.37 of its
+/// time without on the nave, 0.77 on the dragon and 0.49 on the cathedral).
 ///
 /// Before the march in order, each pixel tests every [`SPARSE_STRIDE`]th sample where
-/// that changes no result (`sparse_first`; on lavapipe at 1280x1024, 0.76-0.79 of the time
-/// without on the nave, 0.58-0.60 on the cathedral, 0.98-1.00 on the dragon).
+/// that changes no result (`sparse_first`; on lavapipe at 1280x1024, 0.74-0.80 of the time
+/// without on the cathedral, 1.02-1.04 on the nave and the dragon). The README's "Using
+/// the GPU pass" has how these were measured, and the figures from before the march in
+/// order ran in runs between its tests.
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
     tiles_base: wgpu::ComputePipeline,
