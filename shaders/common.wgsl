@@ -254,6 +254,30 @@ fn next_run(i: ptr<function, u32>, chained: ptr<function, bool>, count: u32, s: 
     return min(*i + SKIP_WINDOW, count);
 }
 
+// Sample i of the march of pixel (x, y) (from s along d, start offset j; point p, normal
+// n, cone cos_t) where every blocking sample decides and the march ends at the image's
+// edge: SAMPLE_OUTSIDE where it lies outside the image, SAMPLE_BLOCKS where it blocks,
+// else SAMPLE_FREE (on the pixel's own texel, or on no surface, too).
+const SAMPLE_FREE: u32 = 0u;
+const SAMPLE_BLOCKS: u32 = 1u;
+const SAMPLE_OUTSIDE: u32 = 2u;
+fn sample_in_image(x: u32, y: u32, s: vec2<f32>, d: vec2<f32>, j: f32, i: u32, p: vec3<f32>, n: vec3<f32>, cos_t: f32, proj: Projection, c: SsroConstants) -> u32 {
+    let t = sample_texel(s, d, j, i, c);
+    if (outside_image(t, c)) {
+        return SAMPLE_OUTSIDE;
+    }
+    let tx = u32(t.x);
+    let ty = u32(t.y);
+    if (tx == x && ty == y) {
+        return SAMPLE_FREE;
+    }
+    let zi = load_depth(tx, ty);
+    if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
+        return SAMPLE_BLOCKS;
+    }
+    return SAMPLE_FREE;
+}
+
 // Whether the march in order leaves out sample k: tested first, at stride sparse (a power
 // of two), below tested_below.
 fn tested_first(k: u32, tested_below: u32, sparse: u32) -> bool {
@@ -317,17 +341,12 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
             if (i >= count) {
                 break;
             }
-            let t = sample_texel(s, d, j, i, c);
-            if (outside_image(t, c)) {
+            let k = sample_in_image(x, y, s, d, j, i, p, n, cos_t, proj, c);
+            if (k == SAMPLE_OUTSIDE) {
                 break;
             }
-            let tx = u32(t.x);
-            let ty = u32(t.y);
-            if (tx != x || ty != y) {
-                let zi = load_depth(tx, ty);
-                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
-                    return VIS_OCCLUDED;
-                }
+            if (k == SAMPLE_BLOCKS) {
+                return VIS_OCCLUDED;
             }
             i += sparse;
         }
@@ -355,17 +374,11 @@ fn visibility(x: u32, y: u32, normal: vec3<f32>, c: SsroConstants) -> u32 {
                 if (tested_first(i, tested_below, sparse)) {
                     continue;
                 }
-                let t = sample_texel(s, d, j, i, c);
-                if (outside_image(t, c)) {
+                let k = sample_in_image(x, y, s, d, j, i, p, n, cos_t, proj, c);
+                if (k == SAMPLE_OUTSIDE) {
                     return VIS_VISIBLE;
                 }
-                let tx = u32(t.x);
-                let ty = u32(t.y);
-                if (tx == x && ty == y) {
-                    continue;
-                }
-                let zi = load_depth(tx, ty);
-                if (zi > NO_SURFACE && is_blocked(n, reconstruct(tx, ty, zi, proj) - p, cos_t, c.radius)) {
+                if (k == SAMPLE_BLOCKS) {
                     return VIS_OCCLUDED;
                 }
             }
