@@ -430,6 +430,7 @@ impl SsroPass {
             }
         }
         pass.set_pipeline(&self.pipeline);
+        // A workgroup per 8x8 tile of pixels (ssro_main: 64 invocations in 4x2 blocks).
         pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
         Ok(())
     }
