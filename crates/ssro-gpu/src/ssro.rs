@@ -197,14 +197,14 @@ const _: () = assert!(SPARSE_STRIDE.is_power_of_two());
 /// buffer the pass keeps, and every `ssro::SKIP_WINDOW`th sample a march reads one of
 /// them. After a test that passed, the next tries `ssro::SKIP_LONG_WINDOW` samples first,
 /// on a second table sized for them. The results are the same; `skip_empty = false`
-/// marches every sample (on lavapipe at 1280x1024, the skip takes the pass to 0.37 of its
-/// time without on the nave, 0.77 on the dragon and 0.49 on the cathedral).
+/// marches every sample (on lavapipe at 1280x1024, the skip takes the pass to 0.39 of its
+/// time without on the nave, 0.80 on the dragon and 0.46 on the cathedral).
 ///
 /// Before the march in order, each pixel tests every [`SPARSE_STRIDE`]th sample where
-/// that changes no result (`sparse_first`; on lavapipe at 1280x1024, 0.74-0.80 of the time
-/// without on the cathedral, 1.02-1.04 on the nave and the dragon). The README's "Using
+/// that changes no result (`sparse_first`; on lavapipe at 1280x1024, 0.77 of the time
+/// without on the cathedral, 1.01-1.09 on the nave and the dragon). The README's "Using
 /// the GPU pass" has how these were measured, and the figures from before the march in
-/// order ran in runs between its tests.
+/// order ran in runs between its tests and in 4x2 blocks.
 pub struct SsroPass {
     pipeline: wgpu::ComputePipeline,
     tiles_base: wgpu::ComputePipeline,
