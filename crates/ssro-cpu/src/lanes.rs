@@ -1363,9 +1363,9 @@ fn depth_ok(z: F32s) -> F32s {
 ///
 /// Of its 15 divisions and square roots, 3 are the plane's: without the skip
 /// (`skip_empty` off, or steps too long for the tiles) they are not made. This set-up is
-/// about a sixth of the dragon's pass. The start offsets' PCG hash is made per lane: on
-/// the lanes it gained nothing (PERFORMANCE.md, "Where the time goes", "Dropped:
-/// set-up").
+/// a fifth to a quarter of the dragon's pass. The start offsets' PCG hash is made per
+/// lane: on the lanes it gained nothing (PERFORMANCE.md, "Where the time goes",
+/// "Dropped: set-up").
 #[inline]
 #[allow(clippy::too_many_arguments)]
 fn march_starts<const PLANES: bool>(
