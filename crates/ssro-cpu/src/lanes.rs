@@ -50,8 +50,9 @@
 //! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's
 //! depths (`Texels::read`) are one masked `vgatherdps` or [`LANES`] reads without bounds
 //! checks, as [`DepthReads`] says: the march is compiled once for each, and the pass
-//! chooses one per CPU (lane reads on AMD's, whose gathers are slow). Each lies in the
-//! image by construction (a position inside the image has a texel inside it), and lanes
+//! chooses one per CPU as measured (lane reads on AMD's with AVX-512 and before Zen 3,
+//! the gather elsewhere with AVX-512 and on AMD's with AVX2 from Zen 3 on). Each lies in
+//! the image by construction (a position inside the image has a texel inside it), and lanes
 //! that do not march or whose sample is outside the image give 0.0. The empty-space
 //! tests' tile minima are one masked gather, AVX-512 or AVX2 (indexed reads without
 //! AVX2), every index checked against the slice (`gather_masked`). The set-up's own
@@ -112,14 +113,27 @@ pub enum DepthReads {
 }
 
 impl DepthReads {
-    /// [`DepthReads::Gather`] with 16 lanes on a CPU not made by AMD, else
-    /// [`DepthReads::Lanes`]. On an AVX-512 AMD EPYC, lane reads took 0.84-0.93 of the
-    /// gather's time (median per-rep ratios, four runs of 21 reps in both orders); on
-    /// an AVX2 one 0.95-0.98; on an AVX-512 Xeon the gather was 7-13% faster, measured
-    /// before lane reads were made in registers. Intel CPUs with AVX2 only keep lane
-    /// reads, unmeasured either way. PERFORMANCE.md, "A step's depths", has the runs.
+    /// What was measured, per CPU (PERFORMANCE.md, "A step's depths", has the runs):
+    /// - 16 lanes (AVX-512): [`DepthReads::Gather`] on a CPU not made by AMD,
+    ///   [`DepthReads::Lanes`] on AMD's. On an AVX-512 AMD EPYC (Zen 4) lane reads took
+    ///   0.84-0.93 of the gather's time (median per-rep ratios, four runs of 21 reps in
+    ///   both orders); on an AVX-512 Xeon the gather was 7-13% faster, measured before
+    ///   lane reads were made in registers.
+    /// - 8 lanes (AVX2): [`DepthReads::Gather`] on AMD CPUs of family `0x19` (Zen 3 and
+    ///   4) and later, [`DepthReads::Lanes`] on others. On an AVX2 AMD EPYC of family
+    ///   `0x19` (Zen 3) the gather took 0.90-0.93 of the lane reads' time on the nave,
+    ///   0.98-1.00 on the dragon and 0.95-0.975 on the cathedral (2026-12-24, six runs of
+    ///   21 or 41 reps in both orders, A/A 0.99-1.02). On an AVX2 EPYC of 2026-12-17,
+    ///   before the probes and of a family not recorded, lane reads took 0.95-0.98 of the
+    ///   gather's time; so the families before `0x19` (Zen 1 and 2), unmeasured since,
+    ///   keep lane reads, and so do Intel CPUs with AVX2 only, unmeasured either way.
     pub fn for_this_cpu() -> Self {
-        if LANES == 16 && !gather::made_by_amd() {
+        let gather = if LANES == 16 {
+            !gather::made_by_amd()
+        } else {
+            gather::made_by_amd() && gather::cpu_family() >= Some(0x19)
+        };
+        if gather {
             DepthReads::Gather
         } else {
             DepthReads::Lanes
@@ -1526,7 +1540,8 @@ mod gather {
     }
 
     /// Whether the CPU says it was made by AMD (`cpuid` leaf 0: "AuthenticAMD"), whose
-    /// gathers are slow against lane reads ([`super::DepthReads`]). `false` off x86_64.
+    /// gathers are slow against lane reads on some of its CPUs ([`super::DepthReads`]).
+    /// `false` off x86_64.
     pub fn made_by_amd() -> bool {
         #[cfg(target_arch = "x86_64")]
         {
@@ -1540,6 +1555,29 @@ mod gather {
         #[cfg(not(target_arch = "x86_64"))]
         {
             false
+        }
+    }
+
+    /// The CPU's family as `cpuid` leaf 1 gives it: the base family, plus the extended
+    /// family where the base is `0xF` (AMD's Zen 1 and 2 are `0x17`, Zen 3 and 4
+    /// `0x19`). `None` off x86_64.
+    pub fn cpu_family() -> Option<u32> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: every x86_64 CPU has `cpuid` and its leaf 1. (Safe to call in newer
+            // Rust, hence `unused_unsafe`.)
+            #[allow(unsafe_code, unused_unsafe)]
+            let eax = unsafe { std::arch::x86_64::__cpuid(1) }.eax;
+            let base = (eax >> 8) & 0xF;
+            Some(if base == 0xF {
+                base + ((eax >> 20) & 0xFF)
+            } else {
+                base
+            })
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            None
         }
     }
 
@@ -2052,13 +2090,33 @@ mod tests {
             std::arch::is_x86_feature_detected!("sse4a"),
             "vendor string and SSE4a disagree (a Hygon CPU has SSE4a and another name)"
         );
-        let want = if LANES == 16 && !gather::made_by_amd() {
-            DepthReads::Gather
-        } else {
-            DepthReads::Lanes
+        let amd = gather::made_by_amd();
+        let zen3_on = gather::cpu_family().is_some_and(|f| f >= 0x19);
+        let want = match (LANES, amd, zen3_on) {
+            (16, false, _) | (8, true, true) => DepthReads::Gather,
+            _ => DepthReads::Lanes,
         };
         assert_eq!(DepthReads::for_this_cpu(), want);
         assert_eq!(DepthReads::default(), want);
+    }
+
+    #[test]
+    fn cpu_family_is_the_one_linux_reports() {
+        // The family as `cpuid` gives it, against what the kernel says of the same CPU.
+        let Ok(info) = std::fs::read_to_string("/proc/cpuinfo") else {
+            eprintln!("no /proc/cpuinfo: the CPU's family is not checked");
+            return;
+        };
+        let Some(linux) = info
+            .lines()
+            .find(|l| l.starts_with("cpu family"))
+            .and_then(|l| l.split(':').nth(1))
+            .and_then(|v| v.trim().parse::<u32>().ok())
+        else {
+            eprintln!("/proc/cpuinfo gives no cpu family: not checked");
+            return;
+        };
+        assert_eq!(gather::cpu_family(), Some(linux));
     }
 
     #[test]
