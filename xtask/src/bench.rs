@@ -35,6 +35,19 @@ pub struct BenchArgs {
     pub cases_only: bool,
 }
 
+/// One level of the scene-size sweep.
+#[derive(Serialize)]
+struct TriangleRow {
+    triangles: usize,
+    cpu_ssro_ms: Stat,
+    reference_ms: Stat,
+    gpu_ssro_ms: Option<f64>,
+    /// Per-round ratios to the unsubdivided scene's pass and reference, timed in the
+    /// same rounds.
+    cpu_ssro_over_unsubdivided: Stat,
+    reference_over_unsubdivided: Stat,
+}
+
 /// Median and spread of repeated timings, in ms.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct Stat {
@@ -76,8 +89,17 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 /// on all of them alike, and their ratios stay honest.
 fn measure_interleaved<const N: usize>(
     reps: usize,
-    mut fs: [&mut dyn FnMut() -> Result<()>; N],
+    fs: [&mut dyn FnMut() -> Result<()>; N],
 ) -> Result<[Stat; N]> {
+    Ok(interleaved_times(reps, fs)?.map(stat))
+}
+
+/// [`measure_interleaved`]'s times themselves, in ms, round by round: `t[k][r]` is
+/// `fs[k]`'s time in round `r`, for ratios taken within a round.
+fn interleaved_times<const N: usize>(
+    reps: usize,
+    mut fs: [&mut dyn FnMut() -> Result<()>; N],
+) -> Result<[Vec<f64>; N]> {
     for f in fs.iter_mut() {
         f()?;
     }
@@ -89,7 +111,12 @@ fn measure_interleaved<const N: usize>(
             t.push(s.elapsed().as_secs_f64() * 1e3);
         }
     }
-    Ok(t.map(stat))
+    Ok(t)
+}
+
+/// The median and spread of `a[r] / b[r]` over the rounds `r`.
+fn round_ratios(a: &[f64], b: &[f64]) -> Stat {
+    stat(a.iter().zip(b).map(|(a, b)| a / b).collect())
 }
 
 /// The GPU side of the benchmark: the SSRO pass on uploaded G-buffers, timed with
@@ -704,6 +731,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let levels = if quick { 1 } else { 4 };
     let mut by_tris = vec![];
+    // The unsubdivided scene's pass and reference, timed in the same rounds as every
+    // level's: a minute of load on a shared machine once made one level's pass 1.6
+    // times as long as the others' (not seen again when run alone), and the ratios
+    // within a round do not move with it. At level 0 they are the A/A control.
+    let base = if sweeps {
+        Some(prepare(&nave, w, h)?)
+    } else {
+        None
+    };
     for level in (0..=levels).filter(|_| sweeps) {
         let (mut p, _, _, k) = prepare(&nave, w, h)?;
         for _ in 0..level {
@@ -712,20 +748,37 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("scaling: {} triangles", p.scene.triangle_count());
         let bvh = SceneBvh::build(&p.scene)?;
         let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
+        let (bp, bbvh, bg, bk) = base.as_ref().expect("made for the sweeps");
         let mut pass = ssro_cpu::CpuSsro::new();
-        let mut vis = VisibilityMap::default();
-        let [ssro, reference] = measure_interleaved(
+        let mut base_pass = ssro_cpu::CpuSsro::new();
+        let (mut vis, mut base_vis) = (VisibilityMap::default(), VisibilityMap::default());
+        let [ssro, reference, base_ssro, base_reference] = interleaved_times(
             reps.min(5),
-            [&mut || Ok(pass.run(&g, &k, &mut vis)?), &mut || {
-                ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
-                Ok(())
-            }],
+            [
+                &mut || Ok(pass.run(&g, &k, &mut vis)?),
+                &mut || {
+                    ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
+                    Ok(())
+                },
+                &mut || Ok(base_pass.run(bg, bk, &mut base_vis)?),
+                &mut || {
+                    ssro_cpu::reference_visibility(bbvh, bg, &bp.camera, bp.params.radius, None)?;
+                    Ok(())
+                },
+            ],
         )?;
         let gpu_ms = match &gpu {
             Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false)?.0.median),
             None => None,
         };
-        by_tris.push(json!({ "triangles": p.scene.triangle_count(), "cpu_ssro_ms": ssro, "reference_ms": reference, "gpu_ssro_ms": gpu_ms }));
+        by_tris.push(TriangleRow {
+            triangles: p.scene.triangle_count(),
+            cpu_ssro_ms: stat(ssro.clone()),
+            reference_ms: stat(reference.clone()),
+            gpu_ssro_ms: gpu_ms,
+            cpu_ssro_over_unsubdivided: round_ratios(&ssro, &base_ssro),
+            reference_over_unsubdivided: round_ratios(&reference, &base_reference),
+        });
     }
 
     // The bound: per tested sample the inner loop does about OPS floating-point
@@ -909,6 +962,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             "real_gpu": real_gpu,
         });
     }
+    if !by_tris.is_empty() {
+        // The scene-size sweep as numbers: the claim is in the ratios, taken within rounds.
+        table += &format!("\nScene size: the built-in nave at {w}x{h}, its meshes subdivided 0 to {levels} times (each triangle into 4; the same surfaces), the CPU SSRO pass and the reference each timed in the same rounds as the unsubdivided scene's (median of the per-round ratios; at level 0 the ratio is an A/A control).\n\n| triangles | CPU SSRO ms (min-max) | CPU SSRO / unsubdivided | reference ms (min-max) | reference / unsubdivided | GPU SSRO ms |\n|---|---|---|---|---|---|\n");
+        let cell =
+            |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
+        for r in &by_tris {
+            table += &format!(
+                "| {} | {} | {} | {} | {} | {} |\n",
+                r.triangles,
+                cell(&r.cpu_ssro_ms, ""),
+                cell(&r.cpu_ssro_over_unsubdivided, "x"),
+                cell(&r.reference_ms, ""),
+                cell(&r.reference_over_unsubdivided, "x"),
+                r.gpu_ssro_ms.map_or("-".into(), |v| format!("{v:.1}")),
+            );
+        }
+    }
     println!("{table}");
 
     let series = |name: &str, k: usize, pts: Vec<(f64, f64)>| Series {
@@ -917,15 +987,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         points: pts,
     };
     let ms = |s: &Option<Stat>| s.map_or(f64::NAN, |s| s.median);
-    // (triangles, ms) of one measurement of the scene-size sweep.
-    let tris = |ms: fn(&serde_json::Value) -> Option<f64>| -> Vec<(f64, f64)> {
-        by_tris
-            .iter()
-            .map(|r| {
-                let t = r["triangles"].as_f64().unwrap_or(0.0);
-                (t, ms(r).unwrap_or(f64::NAN))
-            })
-            .collect()
+    // (triangles, ms or ratio) of one measurement of the scene-size sweep.
+    let tris = |v: fn(&TriangleRow) -> f64| -> Vec<(f64, f64)> {
+        by_tris.iter().map(|r| (r.triangles as f64, v(r))).collect()
     };
     let charts = [
         (
@@ -1032,16 +1096,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![],
-                y_right_label: String::new(),
-                series: vec![
-                    series("CPU SSRO", 0, tris(|r| r["cpu_ssro_ms"]["median"].as_f64())),
-                    series("GPU SSRO", 1, tris(|r| r["gpu_ssro_ms"].as_f64())),
+                series_right: vec![
                     series(
-                        "reference",
-                        2,
-                        tris(|r| r["reference_ms"]["median"].as_f64()),
+                        "CPU SSRO ratio",
+                        0,
+                        tris(|r| r.cpu_ssro_over_unsubdivided.median),
                     ),
+                    series(
+                        "reference ratio",
+                        2,
+                        tris(|r| r.reference_over_unsubdivided.median),
+                    ),
+                ],
+                y_right_label: "ratio: time over level 0, same rounds".into(),
+                series: vec![
+                    series("CPU SSRO", 0, tris(|r| r.cpu_ssro_ms.median)),
+                    series("GPU SSRO", 1, tris(|r| r.gpu_ssro_ms.unwrap_or(f64::NAN))),
+                    series("reference", 2, tris(|r| r.reference_ms.median)),
                 ],
             },
         ),

@@ -207,6 +207,26 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         let said = if bound <= 2.0 { "x: met" } else { "x: not met" };
         assert!(row.contains(&format!("{bound:.2}{said}")), "{row}");
     }
+    // The scene-size sweep: a row per level in both, each with its ratios to the
+    // unsubdivided scene's times, taken in the same rounds.
+    let levels = json["scaling"]["triangles"].as_array().unwrap();
+    assert_eq!(levels.len(), 2, "--quick subdivides once");
+    for r in levels {
+        for k in ["cpu_ssro_over_unsubdivided", "reference_over_unsubdivided"] {
+            let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
+            assert!(v.is_finite() && v > 0.0, "{k}: {r}");
+        }
+    }
+    let tri_rows: Vec<&str> = md
+        .lines()
+        .skip_while(|l| !l.starts_with("| triangles | CPU SSRO ms"))
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert_eq!(tri_rows.len(), 2 + levels.len(), "{md}");
+    for (l, r) in tri_rows[2..].iter().zip(levels) {
+        assert_eq!(cells(l), cells(tri_rows[0]), "{l}");
+        assert!(l.starts_with(&format!("| {} |", r["triangles"])), "{l}");
+    }
 }
 
 #[test]
