@@ -34,7 +34,8 @@ export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}" SSRO_REQUIRE_GPU=1
 if [ -d .devdata ]; then
     export SSRO_TESTDATA="$PWD/.devdata"
 fi
-# The CPU pass marches 16 lanes where the CPU has AVX-512 (x86-64-v4), else 8.
+# The CPU pass marches 16 lanes in one register where the CPU has AVX-512 (x86-64-v4), else
+# in two AVX registers (x86-64-v3).
 xtask=target/device/xtask-v3
 if grep -qw avx512f /proc/cpuinfo && grep -qw avx512bw /proc/cpuinfo \
     && grep -qw avx512dq /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo; then

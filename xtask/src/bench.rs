@@ -531,7 +531,7 @@ fn build_target() -> &'static str {
     if cfg!(target_feature = "avx512f") {
         "AVX-512"
     } else if cfg!(target_feature = "avx2") {
-        "AVX2 (x86-64-v3)"
+        "AVX2 (x86-64-v3; 16 lanes in two AVX registers)"
     } else if cfg!(target_feature = "sse4.1") {
         "SSE4 (x86-64-v2)"
     } else {

@@ -16,11 +16,12 @@
 //! and kept as OpenEXR under `target/profile/` (or `$CARGO_TARGET_DIR/profile/`), so that
 //! later runs read it instead of building a BVH: valgrind cannot decode an instruction in
 //! obvhs's BVH build on the AMD VM we profile on, and the pass is then all that is left to
-//! see. Valgrind has no AVX-512: where the build has it (16 lanes), it stops at the first
-//! such instruction (SIGILL); count the 8-lane pass's instructions in a build for
-//! x86-64-v3 (`RUSTFLAGS="-C target-cpu=x86-64-v3"`, its own `CARGO_TARGET_DIR`, run from
-//! the workspace with `CARGO_TARGET_DIR` unset so that it finds the kept G-buffers), or
-//! sample the 16-lane one by time (`perf record -e cpu-clock`). Prints what the marches
+//! see. Valgrind has no AVX-512: where the build has it, it stops at the first such
+//! instruction (SIGILL); count the instructions of a build for x86-64-v3 (the same 16
+//! lanes in two AVX registers: `RUSTFLAGS="-C target-cpu=x86-64-v3"`, its own
+//! `CARGO_TARGET_DIR`, run from the workspace with `CARGO_TARGET_DIR` unset so that it
+//! finds the kept G-buffers), or sample the AVX-512 one by time (`perf record -e
+//! cpu-clock`). Prints what the marches
 //! did (`CpuSsro::run_tallied`), then the passes' median and spread (the spread of a
 //! shared machine: compare variants in one process, rep by rep).
 

@@ -1,4 +1,4 @@
-//! The CPU's SSRO pass, [`LANES`] pixels at once (16 with AVX-512, else 8), a block
+//! The CPU's SSRO pass, [`LANES`] pixels at once (16 with AVX2 or AVX-512, else 8), a block
 //! [`BLOCK_W`] wide and [`BAND`] high: their set-up on the lanes, then their marches in
 //! lockstep, one pixel per lane.
 //!
@@ -48,18 +48,17 @@
 //! go to the scalar march.
 //!
 //! Scattered reads are in `mod gather`, the workspace's one `unsafe` code. A step's
-//! depths (`Texels::read`) are one masked `vgatherdps` or [`LANES`] reads without bounds
-//! checks, as [`DepthReads`] says: the march is compiled once for each, and the pass
-//! chooses one per CPU as measured (lane reads on AMD's with AVX-512 and before Zen 3,
-//! the gather elsewhere with AVX-512 and on AMD's with AVX2 from Zen 3 on). Each lies in
-//! the image by construction (a position inside the image has a texel inside it), and lanes
-//! that do not march or whose sample is outside the image give 0.0. The empty-space
-//! tests' tile minima are one masked gather, AVX-512 or AVX2 (indexed reads without
-//! AVX2), every index checked against the slice (`gather_masked`). The set-up's own
-//! reads (a block's depths, pixel rays and normals) are rows of [`BLOCK_W`] values, not
-//! gathers (`block_values`). The lane count is fixed when the crate is compiled, by
-//! `target_feature = "avx512f"`: the workspace builds for the CPU that builds it
-//! (`.cargo/config.toml`).
+//! depths (`Texels::read`) are one masked gather (one `vgatherdps` with AVX-512, two with
+//! AVX2) or [`LANES`] reads without bounds checks, as [`DepthReads`] says: the march is
+//! compiled once for each, and the pass chooses one per CPU as measured (the gather on
+//! CPUs with AVX-512 not made by AMD, lane reads elsewhere). Each lies in the image by
+//! construction (a position inside the image has a texel inside it), and lanes that do
+//! not march or whose sample is outside the image give 0.0. The empty-space tests' tile
+//! minima are one masked gather (indexed reads without AVX2), every index checked against
+//! the slice (`gather_masked`). The set-up's own reads (a block's depths, pixel rays and
+//! normals) are rows of [`BLOCK_W`] values, not gathers (`block_values`). The lane count
+//! is fixed when the crate is compiled, by `target_feature = "avx2"`: the workspace
+//! builds for the CPU that builds it (`.cargo/config.toml`).
 //!
 //! Why each choice was made, with the numbers, and what was measured and dropped:
 //! `crates/ssro-cpu/PERFORMANCE.md`. In short, on the 2-core VMs we measure on, cache
@@ -73,32 +72,35 @@ use ssro_core::ssro::{
 };
 use ssro_core::{GBuffer, SsroConstants, Visibility};
 
-/// [`LANES`] `f32`s: one AVX-512 register where the build has AVX-512, else the `wide`
-/// crate's eight lanes (one AVX register, or two SSE ones).
-#[cfg(target_feature = "avx512f")]
+/// [`LANES`] `f32`s: the `wide` crate's sixteen lanes where the build has AVX2 (one
+/// AVX-512 register, or two AVX ones), else its eight (one AVX register, or two SSE ones).
+#[cfg(target_feature = "avx2")]
 pub type F32s = wide::f32x16;
 /// [`LANES`] `i32`s, as [`F32s`].
-#[cfg(target_feature = "avx512f")]
+#[cfg(target_feature = "avx2")]
 pub type I32s = wide::i32x16;
-/// [`LANES`] `f32`s: one AVX-512 register where the build has AVX-512, else the `wide`
-/// crate's eight lanes (one AVX register, or two SSE ones).
-#[cfg(not(target_feature = "avx512f"))]
+/// [`LANES`] `f32`s: the `wide` crate's sixteen lanes where the build has AVX2 (one
+/// AVX-512 register, or two AVX ones), else its eight (one AVX register, or two SSE ones).
+#[cfg(not(target_feature = "avx2"))]
 pub type F32s = wide::f32x8;
 /// [`LANES`] `i32`s, as [`F32s`].
-#[cfg(not(target_feature = "avx512f"))]
+#[cfg(not(target_feature = "avx2"))]
 pub type I32s = wide::i32x8;
 
 use crate::hiz::{MinDepthTiles, SPAN};
 
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. On
-/// both AVX-512 VMs we measured on, the 16-lane build beat the 8-lane one for x86-64-v3
-/// (the cathedral 59-72 against 90-99 ms on the EPYC; PERFORMANCE.md, "Lanes and blocks").
-#[cfg(target_feature = "avx512f")]
+/// Pixels marched together: 16 with AVX2 or AVX-512, else 8. Sixteen lanes take about
+/// half the group steps of eight. In one AVX-512 register they beat eight in one AVX
+/// register on both AVX-512 VMs we measured on (the cathedral 59-72 against 90-99 ms on
+/// the EPYC); in two AVX registers, on an AVX2 EPYC (Zen 3), they took 0.88-0.91 of
+/// eight lanes' time on the dragon, 0.94-0.99 on the cathedral and 0.92-1.05 on the nave
+/// (medians of 10 to 14 process pairs, four runs; PERFORMANCE.md, "Lanes and blocks").
+#[cfg(target_feature = "avx2")]
 pub const LANES: usize = 16;
-/// Pixels marched together: one vector register of `f32`, 16 with AVX-512, else 8. With
-/// AVX2 only, a 4-lane SSE build was slower, and 16 lanes as two AVX registers took about
-/// half the group steps but were no faster (PERFORMANCE.md, "Lanes and blocks").
-#[cfg(not(target_feature = "avx512f"))]
+/// Pixels marched together: 16 with AVX2 or AVX-512, else 8 (in two SSE registers, or
+/// one AVX register where the build has AVX but not AVX2). A 4-lane SSE build was slower
+/// than eight lanes (PERFORMANCE.md, "Lanes and blocks").
+#[cfg(not(target_feature = "avx2"))]
 pub const LANES: usize = 8;
 
 /// How the march reads a step's depths: the same values either way, at different costs
@@ -106,34 +108,26 @@ pub const LANES: usize = 8;
 /// measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum DepthReads {
-    /// One masked `vgatherdps` (AVX-512 or AVX2; indexed reads without them).
+    /// One masked gather: one `vgatherdps` with AVX-512, two (a half each) with AVX2,
+    /// indexed reads without them.
     Gather,
     /// Lane by lane, the values put into the vector in registers.
     Lanes,
 }
 
 impl DepthReads {
-    /// What was measured, per CPU (PERFORMANCE.md, "A step's depths", has the runs):
-    /// - 16 lanes (AVX-512): [`DepthReads::Gather`] on a CPU not made by AMD,
-    ///   [`DepthReads::Lanes`] on AMD's. On an AVX-512 AMD EPYC (Zen 4) lane reads took
+    /// [`DepthReads::Gather`] with AVX-512 on a CPU not made by AMD, else
+    /// [`DepthReads::Lanes`]. What was measured (PERFORMANCE.md, "A step's depths", has
+    /// the runs):
+    /// - AVX-512 (16 lanes in one register): on an AMD EPYC (Zen 4), lane reads took
     ///   0.84-0.93 of the gather's time (median per-rep ratios, four runs of 21 reps in
-    ///   both orders); on an AVX-512 Xeon the gather was 7-13% faster, measured before
-    ///   lane reads were made in registers.
-    /// - 8 lanes (AVX2): [`DepthReads::Gather`] on AMD CPUs of family `0x19` (Zen 3 and
-    ///   4) and later, [`DepthReads::Lanes`] on others. On an AVX2 AMD EPYC of family
-    ///   `0x19` (Zen 3) the gather took 0.90-0.93 of the lane reads' time on the nave,
-    ///   0.98-1.00 on the dragon and 0.95-0.975 on the cathedral (2026-12-24, six runs of
-    ///   21 or 41 reps in both orders, A/A 0.99-1.02). On an AVX2 EPYC of 2026-12-17,
-    ///   before the probes and of a family not recorded, lane reads took 0.95-0.98 of the
-    ///   gather's time; so the families before `0x19` (Zen 1 and 2), unmeasured since,
-    ///   keep lane reads, and so do Intel CPUs with AVX2 only, unmeasured either way.
+    ///   both orders); on a Xeon the gather was 7-13% faster, measured before lane reads
+    ///   were made in registers.
+    /// - AVX2 (16 lanes in two registers): on an AMD EPYC (Zen 3), the two gathers took
+    ///   1.01-1.06 of the lane reads' time (21 reps in both orders). Intel CPUs with AVX2
+    ///   only have lane reads too, unmeasured either way.
     pub fn for_this_cpu() -> Self {
-        let gather = if LANES == 16 {
-            !gather::made_by_amd()
-        } else {
-            gather::made_by_amd() && gather::cpu_family() >= Some(0x19)
-        };
-        if gather {
+        if cfg!(target_feature = "avx512f") && !gather::made_by_amd() {
             DepthReads::Gather
         } else {
             DepthReads::Lanes
@@ -160,8 +154,8 @@ pub const WINDOW: u32 = ssro::SKIP_WINDOW;
 /// the control's bias (PERFORMANCE.md, "Empty-space tests").
 pub const LONG_WINDOW: u32 = ssro::SKIP_LONG_WINDOW;
 
-/// [`LANES`] values made one by one, as one vector. With AVX they are inserted in
-/// registers (with AVX-512 two halves of eight, then joined): going through memory
+/// [`LANES`] values made one by one, as one vector. With AVX2 they are inserted in
+/// registers (in halves of eight, which AVX-512 then joins): going through memory
 /// (`F32s::new` of an array) stalled on store forwarding when this was written.
 #[inline(always)]
 fn lanes_of(v: [f32; LANES]) -> F32s {
@@ -177,15 +171,16 @@ fn lanes_of(v: [f32; LANES]) -> F32s {
     }
     #[cfg(all(
         target_arch = "x86_64",
-        target_feature = "avx",
+        target_feature = "avx2",
         not(target_feature = "avx512f")
     ))]
     {
-        wide::bytemuck::cast(safe_arch::set_m256(
-            v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0],
-        ))
+        // `wide`'s `f32x16` is then two AVX registers, the low half first.
+        let lo = safe_arch::set_m256(v[7], v[6], v[5], v[4], v[3], v[2], v[1], v[0]);
+        let hi = safe_arch::set_m256(v[15], v[14], v[13], v[12], v[11], v[10], v[9], v[8]);
+        wide::bytemuck::cast([lo, hi])
     }
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
     {
         F32s::new(v)
     }
@@ -232,16 +227,16 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 }
 
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
-/// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 16 lanes,
-/// 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (0.80-0.83 of 16 x 1's time on the nave;
-/// PERFORMANCE.md, "Lanes and blocks").
-#[cfg(target_feature = "avx512f")]
+/// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 16 lanes
+/// (AVX-512), 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (0.80-0.83 of 16 x 1's time on
+/// the nave; PERFORMANCE.md, "Lanes and blocks").
+#[cfg(target_feature = "avx2")]
 pub const BLOCK_W: usize = 4;
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
 /// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 8 lanes,
 /// 2 x 4 takes fewer group steps than 4 x 2, in times within the noise
 /// (PERFORMANCE.md, "Lanes and blocks").
-#[cfg(not(target_feature = "avx512f"))]
+#[cfg(not(target_feature = "avx2"))]
 pub const BLOCK_W: usize = 2;
 /// Rows of a group of lanes, and of the band of rows that [`visibility_band`] computes.
 pub const BAND: usize = LANES / BLOCK_W;
@@ -1522,8 +1517,8 @@ mod gather {
 
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0;
     /// panics if one of those indices is out of bounds, as indexing does. The other
-    /// lanes' indices may be anything: they are not read. With AVX-512 or AVX2 one masked
-    /// `vgatherdps` after checking the indices at once. For the tiles of the empty-space
+    /// lanes' indices may be anything: they are not read. One masked gather after checking
+    /// the indices at once (`read_lanes`). For the tiles of the empty-space
     /// tests, lane reads as in `Texels::read` instead were within noise on the EPYC VMs.
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
@@ -1555,29 +1550,6 @@ mod gather {
         #[cfg(not(target_arch = "x86_64"))]
         {
             false
-        }
-    }
-
-    /// The CPU's family as `cpuid` leaf 1 gives it: the base family, plus the extended
-    /// family where the base is `0xF` (AMD's Zen 1 and 2 are `0x17`, Zen 3 and 4
-    /// `0x19`). `None` off x86_64.
-    pub fn cpu_family() -> Option<u32> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            // SAFETY: every x86_64 CPU has `cpuid` and its leaf 1. (Safe to call in newer
-            // Rust, hence `unused_unsafe`.)
-            #[allow(unsafe_code, unused_unsafe)]
-            let eax = unsafe { std::arch::x86_64::__cpuid(1) }.eax;
-            let base = (eax >> 8) & 0xF;
-            Some(if base == 0xF {
-                base + ((eax >> 20) & 0xFF)
-            } else {
-                base
-            })
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            None
         }
     }
 
@@ -1632,8 +1604,8 @@ mod gather {
         /// `0..width * height`, which fits an `i32` and the slice (checked by
         /// [`Texels::new`]).
         ///
-        /// With `GATHER` the values are one masked `vgatherdps` (AVX-512 or AVX2), else
-        /// they are read lane by lane ([`super::DepthReads`]). Other ways to make or read
+        /// With `GATHER` the values are one masked gather (one `vgatherdps` with AVX-512,
+        /// two with AVX2), else they are read lane by lane ([`super::DepthReads`]). Other ways to make or read
         /// the indices (in floats, through memory, off the live lanes) were no faster, and
         /// a window of 16 x 8 texels loaded by rows was 1.34-1.43 times as long
         /// (PERFORMANCE.md, "A step's depths", "Dropped: other reads and checks of a
@@ -1676,7 +1648,8 @@ mod gather {
     }
 
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0.
-    /// With AVX-512 or AVX2 one masked `vgatherdps`, else indexed reads.
+    /// With AVX-512 one masked `vgatherdps`, with AVX2 two (a half each), else indexed
+    /// reads.
     ///
     /// # Safety
     ///
@@ -1708,21 +1681,25 @@ mod gather {
             not(target_feature = "avx512f")
         ))]
         {
-            let v: safe_arch::m256i = wide::bytemuck::cast(idx);
-            let m: safe_arch::m256 = wide::bytemuck::cast(mask);
-            // SAFETY: AVX2 is enabled at compile time, and every index whose lane has
-            // its sign bit set in `m` (mask lanes are all ones or all zeros) lies in
-            // `0..data.len()` (the caller's promise), so each 4-byte read is inside
-            // `data`; the other lanes read nothing.
-            let r = unsafe {
-                std::arch::x86_64::_mm256_mask_i32gather_ps::<4>(
-                    std::arch::x86_64::_mm256_setzero_ps(),
-                    data.as_ptr(),
-                    v.0,
-                    m.0,
-                )
-            };
-            wide::bytemuck::cast(safe_arch::m256(r))
+            // Sixteen lanes in two AVX registers: a gather for each half.
+            let v: [safe_arch::m256i; 2] = wide::bytemuck::cast(idx);
+            let m: [safe_arch::m256; 2] = wide::bytemuck::cast(mask);
+            let r = [0, 1].map(|h| {
+                // SAFETY: AVX2 is enabled at compile time, and every index whose lane
+                // has its sign bit set in `m` (mask lanes are all ones or all zeros) lies
+                // in `0..data.len()` (the caller's promise), so each 4-byte read is
+                // inside `data`; the other lanes read nothing.
+                let r = unsafe {
+                    std::arch::x86_64::_mm256_mask_i32gather_ps::<4>(
+                        std::arch::x86_64::_mm256_setzero_ps(),
+                        data.as_ptr(),
+                        v[h].0,
+                        m[h].0,
+                    )
+                };
+                safe_arch::m256(r)
+            });
+            wide::bytemuck::cast(r)
         }
         #[cfg(not(all(target_arch = "x86_64", target_feature = "avx2")))]
         {
@@ -2090,33 +2067,15 @@ mod tests {
             std::arch::is_x86_feature_detected!("sse4a"),
             "vendor string and SSE4a disagree (a Hygon CPU has SSE4a and another name)"
         );
-        let amd = gather::made_by_amd();
-        let zen3_on = gather::cpu_family().is_some_and(|f| f >= 0x19);
-        let want = match (LANES, amd, zen3_on) {
-            (16, false, _) | (8, true, true) => DepthReads::Gather,
-            _ => DepthReads::Lanes,
+        let want = if cfg!(target_feature = "avx512f") && !gather::made_by_amd() {
+            DepthReads::Gather
+        } else {
+            DepthReads::Lanes
         };
+        // Sixteen lanes with AVX2 (one register with AVX-512, two without), else eight.
+        assert_eq!(LANES, if cfg!(target_feature = "avx2") { 16 } else { 8 });
         assert_eq!(DepthReads::for_this_cpu(), want);
         assert_eq!(DepthReads::default(), want);
-    }
-
-    #[test]
-    fn cpu_family_is_the_one_linux_reports() {
-        // The family as `cpuid` gives it, against what the kernel says of the same CPU.
-        let Ok(info) = std::fs::read_to_string("/proc/cpuinfo") else {
-            eprintln!("no /proc/cpuinfo: the CPU's family is not checked");
-            return;
-        };
-        let Some(linux) = info
-            .lines()
-            .find(|l| l.starts_with("cpu family"))
-            .and_then(|l| l.split(':').nth(1))
-            .and_then(|v| v.trim().parse::<u32>().ok())
-        else {
-            eprintln!("/proc/cpuinfo gives no cpu family: not checked");
-            return;
-        };
-        assert_eq!(gather::cpu_family(), Some(linux));
     }
 
     #[test]
