@@ -632,6 +632,44 @@ fn measured_ghz(runs: usize) -> f64 {
     best
 }
 
+/// The `f32` fused multiply-adds one core makes per second, lane by lane, as independent
+/// chains of them run on every thread of the pool at once: the mean over the threads, the
+/// best of `runs` short runs. Independent chains of [`ssro_cpu::lanes::F32s`], each
+/// `a = a * b + c`: 10 registers of them (10 chains in AVX-512 registers, 5 of two
+/// registers each without), enough to keep two FMA units of 4 cycles' latency busy and
+/// few enough to stay in registers (8 chains of two AVX registers each measured one FMA a
+/// cycle on a Zen 3 whose two units a C probe with 10 chains kept busy). The values stay
+/// finite and the compiler cannot merge steps. Where the build has no FMA, `mul_add` is a
+/// multiply and an add, and the rate counts those pairs.
+fn measured_fma_rate(runs: usize) -> f64 {
+    use ssro_cpu::lanes::{F32s, LANES};
+    const CHAINS: usize = if cfg!(target_feature = "avx512f") {
+        10
+    } else {
+        5
+    };
+    const N: usize = 20_000_000;
+    let chains = || {
+        let b = std::hint::black_box(F32s::splat(0.999_999));
+        let c = std::hint::black_box(F32s::splat(1e-7));
+        let mut a: [F32s; CHAINS] = std::array::from_fn(|k| F32s::splat(1.0 + k as f32));
+        let t = Instant::now();
+        for _ in 0..N {
+            for x in &mut a {
+                *x = x.mul_add(b, c);
+            }
+        }
+        std::hint::black_box(a);
+        (CHAINS * N * LANES) as f64 / t.elapsed().as_secs_f64()
+    };
+    let mut best = 0.0f64;
+    for _ in 0..runs {
+        let each = rayon::broadcast(|_| chains());
+        best = best.max(each.iter().sum::<f64>() / each.len() as f64);
+    }
+    best
+}
+
 /// The CPU as the bound sees it.
 struct CpuInfo {
     model: String,
@@ -785,7 +823,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // operations (sample position 4, floor and bounds 6, own-pixel test 2, pixel ray and
     // position 3, w and its length 9 with a square root, blocked test 5, loop 3), counting
     // the square root as 4. The compute bound spreads them over every core's SIMD lanes at
-    // one FMA (2 operations) per lane per cycle. The memory side is measured twice: the
+    // 2 operations a lane FMA, as many lane FMAs a cycle as the core was measured to make
+    // (at least one a lane). The memory side is measured twice: the
     // rate of depth reads along march-like lines that hit the cache (every read must at
     // least be made), and streaming the frame's depth, normals and output once from
     // memory. The bound is the largest: no implementation on these cores can be faster.
@@ -807,7 +846,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let (model, lanes, cores) = (cpu.model.clone(), cpu.lanes, cpu.threads);
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
-    let compute_rate = cores as f64 * lanes as f64 * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
+    // Lane FMAs a core makes per cycle: at least one per lane of its widest SIMD (one FMA
+    // unit), more where two units were measured (Zen 3's and many Intel cores' two
+    // 256-bit FMA units). The most seen: a bound must not be slow.
+    let fma_rate = measured_fma_rate(5);
+    let fma_per_lane_cycle = (fma_rate / (lanes as f64 * ghz * 1e9)).max(1.0);
+    let compute_rate =
+        cores as f64 * lanes as f64 * fma_per_lane_cycle * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
     let read_rate = rates.reads();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
@@ -861,8 +906,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x 2 operations (one FMA) per cycle x {ghz:.2} GHz (the faster of the nominal clock and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies) = {:.0} M samples/s. Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured at the end by independent chains of them on every core ({:.1} G lane FMAs/s a core, the best of 5 runs). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
+        fma_rate / 1e9,
         read_rate / 1e6,
         scattered_rate / 1e6,
         ssro_cpu::lanes::LANES,
@@ -1133,7 +1179,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "machine": { "cpu": model, "threads": cores, "ghz": ghz, "nominal_ghz": cpu.nominal_ghz, "measured_ghz": measured_ghz, "simd_f32_lanes": lanes, "read_bandwidth_gbs": bw },
         "gpu_adapter": adapter,
         "gpu_timing": gpu.as_ref().map(|g| g.timing_method()),
-        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "march_reads_per_s": read_rate, "scattered_reads_per_s": scattered_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
+        "bound": { "ops_per_sample": ops_per_sample, "compute_samples_per_s": compute_rate, "fma_lane_ops_per_s_per_core": fma_rate, "fma_per_lane_cycle": fma_per_lane_cycle, "march_reads_per_s": read_rate, "scattered_reads_per_s": scattered_rate, "read_bandwidth_gbs": bw, "bytes_per_pixel": 17 },
         "cases": rows_json,
         "scaling": {
             "resolution": by_size,

@@ -152,6 +152,16 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
     assert!(case["reference_ms"]["median"].as_f64().unwrap() > 0.0);
     assert!(case["tested_per_pixel"].as_f64().unwrap() > 0.0);
     assert!(case["bound_ms"].as_f64().unwrap() > 0.0);
+    // The bound's FMA rate was measured, and it counts at least one FMA a lane a cycle.
+    let bound = &json["bound"];
+    assert!(
+        bound["fma_lane_ops_per_s_per_core"].as_f64().unwrap() > 0.0,
+        "{bound}"
+    );
+    assert!(
+        bound["fma_per_lane_cycle"].as_f64().unwrap() >= 1.0,
+        "{bound}"
+    );
     let (surface, occluded, away) = (
         case["surface_pixels"].as_u64().unwrap(),
         case["occluded_pixels"].as_u64().unwrap(),
