@@ -683,11 +683,12 @@ struct CpuInfo {
 impl CpuInfo {
     fn read() -> Self {
         let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        // The first line whose key is `k` exactly ("model" is not "model name").
         let field = |k: &str| {
             info.lines()
-                .find(|l| l.starts_with(k))
-                .and_then(|l| l.split(':').nth(1))
-                .map(|s| s.trim().to_owned())
+                .filter_map(|l| l.split_once(':'))
+                .find(|(key, _)| key.trim() == k)
+                .map(|(_, v)| v.trim().to_owned())
                 .unwrap_or_default()
         };
         let flags = field("flags");
@@ -698,8 +699,16 @@ impl CpuInfo {
         } else {
             4
         };
+        // A VM may name its CPU only "AMD EPYC": the family and model say which
+        // generation it is (family 25, model 1 is a Zen 3 EPYC), and with it how fast its
+        // gathers and FMA units are.
+        let (family, number) = (field("cpu family"), field("model"));
+        let mut model = field("model name");
+        if !family.is_empty() {
+            model += &format!(" (family {family}, model {number})");
+        }
         CpuInfo {
-            model: field("model name"),
+            model,
             nominal_ghz: field("cpu MHz").parse::<f64>().unwrap_or(0.0) / 1000.0,
             lanes,
             threads: rayon::current_num_threads(),
