@@ -357,8 +357,9 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, Ssr
 }
 
 /// The best rate of cached reads (`march_read_rate(16, ..)`) and the best all-core
-/// clock ([`measured_ghz`]) seen so far in the run. Each timed round of the CPU pass
-/// measures both again beside the pass, so that the bound rests on the fastest the
+/// clock ([`measured_ghz`]) and FMA rate ([`measured_fma_rate`]) seen so far in the run.
+/// Each timed round of the CPU pass measures all three again beside the pass, so that the
+/// bound rests on the fastest the
 /// machine was seen to read and to run, not on one moment of a shared machine: a slow
 /// moment would raise the bound and flatter the pass. (On the EPYC VM the clock seen at
 /// the end of one run was 2.45 GHz, and 2.86 in another a few minutes before.)
@@ -366,6 +367,7 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, Ssr
 struct BestRates {
     reads: std::cell::Cell<f64>,
     ghz: std::cell::Cell<f64>,
+    fma: std::cell::Cell<f64>,
 }
 
 impl BestRates {
@@ -373,6 +375,12 @@ impl BestRates {
         self.reads
             .set(self.reads.get().max(march_read_rate(16, runs)));
         self.ghz.set(self.ghz.get().max(measured_ghz(runs)));
+        self.fma.set(self.fma.get().max(measured_fma_rate(runs)));
+    }
+
+    /// Lane FMAs a core makes per second.
+    fn fma(&self) -> f64 {
+        self.fma.get()
     }
 
     /// Cached reads per second.
@@ -418,8 +426,8 @@ fn row(
                 ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
                 Ok(())
             },
-            // The bound's read rate and clock, in the same rounds (their own time is not
-            // used).
+            // The bound's read rate, clock and FMA rate, in the same rounds (their own
+            // time is not used).
             &mut || {
                 rates.measure(2);
                 Ok(())
@@ -624,17 +632,23 @@ fn measured_ghz(runs: usize) -> f64 {
         std::hint::black_box(x);
         3.0 * N as f64 / t.elapsed().as_secs_f64() / 1e9
     };
-    let mut best = 0.0f64;
-    for _ in 0..runs {
-        let each = rayon::broadcast(|_| chain());
-        best = best.max(each.iter().sum::<f64>() / each.len() as f64);
-    }
-    best
+    best_all_core_mean(runs, chain)
+}
+
+/// `f` run on every thread of the pool at once, `runs` times: the best of the runs'
+/// means over the threads.
+fn best_all_core_mean(runs: usize, f: impl Fn() -> f64 + Sync) -> f64 {
+    (0..runs)
+        .map(|_| {
+            let each = rayon::broadcast(|_| f());
+            each.iter().sum::<f64>() / each.len() as f64
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The `f32` fused multiply-adds one core makes per second, lane by lane, as independent
 /// chains of them run on every thread of the pool at once: the mean over the threads, the
-/// best of `runs` short runs. Independent chains of [`ssro_cpu::lanes::F32s`], each
+/// best of `runs` short runs (about 30 ms each with two 256-bit FMA units at 3 GHz). Independent chains of [`ssro_cpu::lanes::F32s`], each
 /// `a = a * b + c`: 10 registers of them (10 chains in AVX-512 registers, 5 of two
 /// registers each without), enough to keep two FMA units of 4 cycles' latency busy and
 /// few enough to stay in registers (8 chains of two AVX registers each measured one FMA a
@@ -648,7 +662,7 @@ fn measured_fma_rate(runs: usize) -> f64 {
     } else {
         5
     };
-    const N: usize = 20_000_000;
+    const N: usize = 10_000_000;
     let chains = || {
         let b = std::hint::black_box(F32s::splat(0.999_999));
         let c = std::hint::black_box(F32s::splat(1e-7));
@@ -662,12 +676,7 @@ fn measured_fma_rate(runs: usize) -> f64 {
         std::hint::black_box(a);
         (CHAINS * N * LANES) as f64 / t.elapsed().as_secs_f64()
     };
-    let mut best = 0.0f64;
-    for _ in 0..runs {
-        let each = rayon::broadcast(|_| chains());
-        best = best.max(each.iter().sum::<f64>() / each.len() as f64);
-    }
-    best
+    best_all_core_mean(runs, chains)
 }
 
 /// The CPU as the bound sees it.
@@ -788,7 +797,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         None
     };
     for level in (0..=levels).filter(|_| sweeps) {
-        let (mut p, _, _, k) = prepare(&nave, w, h)?;
+        let mut p = nave.prepare(w, h)?;
+        let k = SsroConstants::new(&p.params, &p.camera.projection())?;
         for _ in 0..level {
             p.scene.meshes.iter_mut().for_each(|m| m.subdivide());
         }
@@ -855,13 +865,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let (model, lanes, cores) = (cpu.model.clone(), cpu.lanes, cpu.threads);
     let bw = read_bandwidth_gbs();
     let ops_per_sample = OPS;
-    // Lane FMAs a core makes per cycle: at least one per lane of its widest SIMD (one FMA
-    // unit), more where two units were measured (Zen 3's and many Intel cores' two
-    // 256-bit FMA units). The most seen: a bound must not be slow.
-    let fma_rate = measured_fma_rate(5);
-    let fma_per_lane_cycle = (fma_rate / (lanes as f64 * ghz * 1e9)).max(1.0);
-    let compute_rate =
-        cores as f64 * lanes as f64 * fma_per_lane_cycle * 2.0 * ghz * 1e9 / ops_per_sample; // samples/s
+    // Lane FMAs a core makes a second: at least one a lane of its widest SIMD a cycle (one
+    // FMA unit), more where more were measured (two 256-bit units on Zen 3). The most
+    // seen in the run: a bound must not be slow.
+    let fma_rate = rates.fma();
+    let lane_fmas = fma_rate.max(lanes as f64 * ghz * 1e9);
+    let fma_per_lane_cycle = lane_fmas / (lanes as f64 * ghz * 1e9);
+    let compute_rate = cores as f64 * lane_fmas * 2.0 / ops_per_sample; // samples/s
     let read_rate = rates.reads();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
@@ -915,7 +925,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured at the end by independent chains of them on every core ({:.1} G lane FMAs/s a core, the best of 5 runs). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         fma_rate / 1e9,
         read_rate / 1e6,

@@ -93,7 +93,7 @@ use crate::hiz::{MinDepthTiles, SPAN};
 /// half the group steps of eight. In one AVX-512 register they beat eight in one AVX
 /// register on both AVX-512 VMs we measured on (the cathedral 59-72 against 90-99 ms on
 /// the EPYC); in two AVX registers, on an AVX2 EPYC (Zen 3), they took 0.88-0.91 of
-/// eight lanes' time on the dragon, 0.94-0.99 on the cathedral and 0.92-1.05 on the nave
+/// eight lanes' time on the dragon, 0.94-0.99 on the cathedral and 0.91-1.05 on the nave
 /// (medians of 10 to 14 process pairs, four runs; PERFORMANCE.md, "Lanes and blocks").
 #[cfg(target_feature = "avx2")]
 pub const LANES: usize = 16;
@@ -228,8 +228,9 @@ fn pixel_rays(x: F32s, y: F32s, c: &SsroConstants) -> (F32s, F32s) {
 
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
 /// [`BAND`] high, lane `l` at column `l % BLOCK_W` and row `l / BLOCK_W`. With 16 lanes
-/// (AVX-512), 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (0.80-0.83 of 16 x 1's time on
-/// the nave; PERFORMANCE.md, "Lanes and blocks").
+/// in one AVX-512 register, 4 x 4 was faster than 16 x 1, 8 x 2 and 2 x 8 (0.80-0.83 of
+/// 16 x 1's time on the nave; PERFORMANCE.md, "Lanes and blocks"); in two AVX registers
+/// it is kept, not measured against other shapes.
 #[cfg(target_feature = "avx2")]
 pub const BLOCK_W: usize = 4;
 /// Columns of a group of lanes: [`LANES`] pixels in a block [`BLOCK_W`] wide and
@@ -1518,8 +1519,8 @@ mod gather {
     /// Lane `l` is `data[idx[l]]` where `mask` is set (all bits) in lane `l`, else 0.0;
     /// panics if one of those indices is out of bounds, as indexing does. The other
     /// lanes' indices may be anything: they are not read. One masked gather after checking
-    /// the indices at once (`read_lanes`). For the tiles of the empty-space
-    /// tests, lane reads as in `Texels::read` instead were within noise on the EPYC VMs.
+    /// the indices at once (`read_lanes`). For the tiles of the empty-space tests, lane
+    /// reads as in `Texels::read` instead were within noise on the EPYC VMs.
     #[inline(always)]
     pub fn gather_masked(data: &[f32], idx: I32s, mask: F32s) -> F32s {
         let len = i32::try_from(data.len()).expect("fewer than 2^31 texels");
@@ -1605,11 +1606,11 @@ mod gather {
         /// [`Texels::new`]).
         ///
         /// With `GATHER` the values are one masked gather (one `vgatherdps` with AVX-512,
-        /// two with AVX2), else they are read lane by lane ([`super::DepthReads`]). Other ways to make or read
-        /// the indices (in floats, through memory, off the live lanes) were no faster, and
-        /// a window of 16 x 8 texels loaded by rows was 1.34-1.43 times as long
-        /// (PERFORMANCE.md, "A step's depths", "Dropped: other reads and checks of a
-        /// step").
+        /// two with AVX2), else they are read lane by lane ([`super::DepthReads`]). Other
+        /// ways to make or read the indices (in floats, through memory, off the live
+        /// lanes) were no faster, and a window of 16 x 8 texels loaded by rows was
+        /// 1.34-1.43 times as long (PERFORMANCE.md, "A step's depths", "Dropped: other
+        /// reads and checks of a step").
         #[inline(always)]
         pub fn read<const GATHER: bool>(
             &self,
