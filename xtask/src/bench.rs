@@ -86,24 +86,16 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 
 /// Runs each of `fs` once to warm up, then `reps` rounds in which each runs once in
 /// turn, timing each with the wall clock: a burst of load on a shared machine then falls
-/// on all of them alike, and their ratios stay honest.
-fn measure_interleaved<const N: usize>(
+/// on all of them alike, and their ratios stay honest. `t[k][r]` is `fs[k]`'s time in
+/// round `r`, in ms, for ratios taken within a round.
+fn interleaved_times(
     reps: usize,
-    fs: [&mut dyn FnMut() -> Result<()>; N],
-) -> Result<[Stat; N]> {
-    Ok(interleaved_times(reps, fs)?.map(stat))
-}
-
-/// [`measure_interleaved`]'s times themselves, in ms, round by round: `t[k][r]` is
-/// `fs[k]`'s time in round `r`, for ratios taken within a round.
-fn interleaved_times<const N: usize>(
-    reps: usize,
-    mut fs: [&mut dyn FnMut() -> Result<()>; N],
-) -> Result<[Vec<f64>; N]> {
+    fs: &mut [&mut dyn FnMut() -> Result<()>],
+) -> Result<Vec<Vec<f64>>> {
     for f in fs.iter_mut() {
         f()?;
     }
-    let mut t: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(reps));
+    let mut t = vec![Vec::with_capacity(reps); fs.len()];
     for _ in 0..reps.max(1) {
         for (f, t) in fs.iter_mut().zip(t.iter_mut()) {
             let s = Instant::now();
@@ -346,9 +338,34 @@ struct Row {
     cpu_ns_per_tested_sample: f64,
     speedup_vs_reference: f64,
     gpu_vs_cpu_mismatch: Option<f64>,
+    /// In the pixel and step sweeps: the per-round ratios of this frame's CPU pass, plain
+    /// march and reference to the control frame's (the built-in nave at the bench's size
+    /// and step), timed in the same rounds.
+    cpu_ssro_over_control: Option<Stat>,
+    cpu_plain_march_over_control: Option<Stat>,
+    reference_over_control: Option<Stat>,
 }
 
-fn prepare(c: &Case, w: u32, h: u32) -> Result<(Prepared, SceneBvh, GBuffer, SsroConstants)> {
+impl Row {
+    /// All the pass's reads a pixel: depth texels and tile minima.
+    fn pass_reads_per_pixel(&self) -> f64 {
+        self.pass_depth_reads_per_pixel + self.pass_tile_reads_per_pixel
+    }
+}
+
+/// The CPU pass with its empty-space skip and probes off: every sample of the plain
+/// march read, in order.
+fn plain_pass() -> ssro_cpu::CpuSsro {
+    let mut plain = ssro_cpu::CpuSsro::new();
+    plain.skip_empty = false;
+    plain.probes = false;
+    plain
+}
+
+/// A case made ready to time: its scene, BVH, G-buffer and constants.
+type Frame = (Prepared, SceneBvh, GBuffer, SsroConstants);
+
+fn prepare(c: &Case, w: u32, h: u32) -> Result<Frame> {
     let p = c.prepare(w, h)?;
     let bvh = SceneBvh::build(&p.scene)?;
     let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
@@ -394,6 +411,9 @@ impl BestRates {
     }
 }
 
+/// Times `c` at `w` x `h`: every measurement of the main table. With a `control`, its
+/// CPU pass, plain march and reference run in the same rounds as the frame's, for
+/// ratios that a burst of load does not move.
 #[allow(clippy::too_many_arguments)]
 fn row(
     c: &Case,
@@ -403,6 +423,7 @@ fn row(
     gpu: Option<&Gpu>,
     frames: bool,
     rates: &BestRates,
+    control: Option<&Frame>,
 ) -> Result<Row> {
     let (p, bvh, g, k) = prepare(c, w, h)?;
     let t = Instant::now();
@@ -412,28 +433,52 @@ fn row(
     // beside it the same pass without the empty-space skip and the probes (every sample
     // of the plain march read, in order) and the ray-traced reference, in turn.
     let cam: &Camera = &p.camera;
-    let mut pass = ssro_cpu::CpuSsro::new();
-    let mut plain = ssro_cpu::CpuSsro::new();
-    plain.skip_empty = false;
-    plain.probes = false;
+    let (mut pass, mut plain) = (ssro_cpu::CpuSsro::new(), plain_pass());
     let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
-    let [cpu_ssro, cpu_plain, reference_ms, _] = measure_interleaved(
-        reps,
-        [
-            &mut || Ok(pass.run(&g, &k, &mut vis)?),
-            &mut || Ok(plain.run(&g, &k, &mut plain_vis)?),
-            &mut || {
-                ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
-                Ok(())
-            },
-            // The bound's read rate, clock and FMA rate, in the same rounds (their own
-            // time is not used).
-            &mut || {
-                rates.measure(2);
-                Ok(())
-            },
-        ],
-    )?;
+    let mut run_pass = || -> Result<()> { Ok(pass.run(&g, &k, &mut vis)?) };
+    let mut run_plain = || -> Result<()> { Ok(plain.run(&g, &k, &mut plain_vis)?) };
+    let mut run_reference = || -> Result<()> {
+        ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
+        Ok(())
+    };
+    // The bound's read rate, clock and FMA rate, in the same rounds (their own time is
+    // not used).
+    let mut run_rates = || -> Result<()> {
+        rates.measure(2);
+        Ok(())
+    };
+    let mut control_fs: Vec<Box<dyn FnMut() -> Result<()> + '_>> = match control {
+        None => vec![],
+        Some((cp, cbvh, cg, ck)) => {
+            let (mut pass, mut plain) = (ssro_cpu::CpuSsro::new(), plain_pass());
+            let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
+            vec![
+                Box::new(move || Ok(pass.run(cg, ck, &mut vis)?)),
+                Box::new(move || Ok(plain.run(cg, ck, &mut plain_vis)?)),
+                Box::new(move || {
+                    ssro_cpu::reference_visibility(cbvh, cg, &cp.camera, cp.params.radius, None)?;
+                    Ok(())
+                }),
+            ]
+        }
+    };
+    let mut fs: Vec<&mut dyn FnMut() -> Result<()>> = vec![
+        &mut run_pass,
+        &mut run_plain,
+        &mut run_reference,
+        &mut run_rates,
+    ];
+    fs.extend(
+        control_fs
+            .iter_mut()
+            .map(|f| &mut **f as &mut dyn FnMut() -> Result<()>),
+    );
+    let t = interleaved_times(reps, &mut fs)?;
+    drop(fs);
+    drop(control_fs);
+    let [cpu_ssro, cpu_plain, reference_ms] = [0, 1, 2].map(|i| stat(t[i].clone()));
+    // Each of the frame's times over the control's in the same round (none without one).
+    let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[i], c));
     // Nothing gets faster by changing results: the timed output is the specification's.
     let spec = ssro_conformance::run::spec(&g, &k);
     if vis != spec || plain_vis != spec {
@@ -523,6 +568,9 @@ fn row(
         pass_probes: work.probes,
         pass_probed_occluded: work.probed_occluded,
         gpu_vs_cpu_mismatch: mismatch,
+        cpu_ssro_over_control: over_control(0),
+        cpu_plain_march_over_control: over_control(1),
+        reference_over_control: over_control(2),
     })
 }
 
@@ -743,12 +791,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut rows = vec![];
     for c in &cases {
         eprintln!("bench {} at {w}x{h} ...", c.name);
-        rows.push(row(c, w, h, reps, gpu.as_ref(), true, &rates)?);
+        rows.push(row(c, w, h, reps, gpu.as_ref(), true, &rates, None)?);
     }
 
     // Scaling on the built-in nave: pixels, then step, then triangles.
     let nave = case("nave").expect("built in");
     let sweeps = !args.cases_only;
+    // The control frame: the nave at the bench's size and step, whose pass and reference
+    // every point of the sweeps times in its own rounds. A minute of load on a shared
+    // machine once made one level's pass 1.6 times as long as the others' (not seen
+    // again when run alone), and put a bump in the step sweep that absolute times
+    // could not tell from a trend; the ratios within a round do not move with it. At
+    // the control's own size, step and triangle count they are the A/A control.
+    let control = if sweeps {
+        Some(prepare(&nave, w, h)?)
+    } else {
+        None
+    };
     let sizes: Vec<(u32, u32)> = if !sweeps {
         vec![]
     } else if quick {
@@ -767,6 +826,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             gpu.as_ref(),
             false,
             &rates,
+            control.as_ref(),
         )?);
     }
     let steps: Vec<f32> = if !sweeps {
@@ -783,19 +843,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             step,
             ..nave.clone()
         };
-        by_step.push(row(&c, w, h, reps.min(5), gpu.as_ref(), false, &rates)?);
+        by_step.push(row(
+            &c,
+            w,
+            h,
+            reps.min(5),
+            gpu.as_ref(),
+            false,
+            &rates,
+            control.as_ref(),
+        )?);
     }
     let levels = if quick { 1 } else { 4 };
     let mut by_tris = vec![];
-    // The unsubdivided scene's pass and reference, timed in the same rounds as every
-    // level's: a minute of load on a shared machine once made one level's pass 1.6
-    // times as long as the others' (not seen again when run alone), and the ratios
-    // within a round do not move with it. At level 0 they are the A/A control.
-    let base = if sweeps {
-        Some(prepare(&nave, w, h)?)
-    } else {
-        None
-    };
     for level in (0..=levels).filter(|_| sweeps) {
         let mut p = nave.prepare(w, h)?;
         let k = SsroConstants::new(&p.params, &p.camera.projection())?;
@@ -805,25 +865,27 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("scaling: {} triangles", p.scene.triangle_count());
         let bvh = SceneBvh::build(&p.scene)?;
         let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
-        let (bp, bbvh, bg, bk) = base.as_ref().expect("made for the sweeps");
+        let (bp, bbvh, bg, bk) = control.as_ref().expect("made for the sweeps");
         let mut pass = ssro_cpu::CpuSsro::new();
         let mut base_pass = ssro_cpu::CpuSsro::new();
         let (mut vis, mut base_vis) = (VisibilityMap::default(), VisibilityMap::default());
-        let [ssro, reference, base_ssro, base_reference] = interleaved_times(
+        let t = interleaved_times(
             reps.min(5),
-            [
-                &mut || Ok(pass.run(&g, &k, &mut vis)?),
-                &mut || {
+            &mut [
+                &mut || -> Result<()> { Ok(pass.run(&g, &k, &mut vis)?) },
+                &mut || -> Result<()> {
                     ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
                     Ok(())
                 },
-                &mut || Ok(base_pass.run(bg, bk, &mut base_vis)?),
-                &mut || {
+                &mut || -> Result<()> { Ok(base_pass.run(bg, bk, &mut base_vis)?) },
+                &mut || -> Result<()> {
                     ssro_cpu::reference_visibility(bbvh, bg, &bp.camera, bp.params.radius, None)?;
                     Ok(())
                 },
             ],
         )?;
+        let [ssro, reference, base_ssro, base_reference] =
+            <[Vec<f64>; 4]>::try_from(t).map_err(|_| anyhow::anyhow!("four series timed"))?;
         let gpu_ms = match &gpu {
             Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false)?.0.median),
             None => None,
@@ -1027,11 +1089,58 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             "real_gpu": real_gpu,
         });
     }
+    // The control frame's own row: the nave at the bench's size and step, the first case.
+    let control_row = rows
+        .iter()
+        .find(|r| r.case == nave.name)
+        .expect("the nave is a case");
+    let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
+    let ratio_cell = |s: &Option<Stat>| s.as_ref().map_or("-".into(), |s| cell(s, "x"));
+    let gpu_cell = |s: &Option<Stat>| s.map_or("-".into(), |s| format!("{:.1}", s.median));
+    if !by_size.is_empty() {
+        // The pixel sweep as numbers: if the cost follows pixels, each time's ratio to
+        // the control's follows the ratio of their pixels.
+        table += &format!("\nPixels: the built-in nave at step {}, {} sizes; each size's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (the nave at {w}x{h}; median of the per-round ratios, an A/A control at {w}x{h}). If a cost follows pixels, its ratio follows the pixels' ratio. The GPU pass has no control.\n\n| size | pixels / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference ms | reference / control | GPU SSRO ms |\n|---|---|---|---|---|---|---|---|---|\n", nave.step, by_size.len());
+        for r in &by_size {
+            table += &format!(
+                "| {}x{} | {:.2}x | {} | {} | {:.2} | {} | {:.2} | {} | {} |\n",
+                r.width,
+                r.height,
+                (r.width * r.height) as f64 / (w * h) as f64,
+                cell(&r.cpu_ssro_ms, ""),
+                ratio_cell(&r.cpu_ssro_over_control),
+                r.cpu_plain_march_ms.median,
+                ratio_cell(&r.cpu_plain_march_over_control),
+                r.reference_ms.median,
+                ratio_cell(&r.reference_over_control),
+                gpu_cell(&r.gpu_ssro_ms),
+            );
+        }
+    }
+    if !by_step.is_empty() {
+        // The step sweep: the plain march's cost should follow the samples it tests, the
+        // pass's the reads it makes.
+        table += &format!("\nStep: the built-in nave at {w}x{h}, steps of {} px; each step's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (step {}; median of the per-round ratios, an A/A control at step {}). The plain march's cost should follow its tested samples, the pass's its reads (depth texels and tile minima); the reference does not depend on the step, so its ratio is an A/A control at every step. The GPU pass has no control.\n\n| step | tested/px | tested / control's | pass reads/px | pass reads / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference / control | GPU SSRO ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n", steps.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "), nave.step, nave.step);
+        for r in &by_step {
+            table += &format!(
+                "| {} | {:.1} | {:.2}x | {:.1} | {:.2}x | {} | {} | {:.2} | {} | {} | {} |\n",
+                r.step_px,
+                r.tested_per_pixel,
+                r.tested_per_pixel / control_row.tested_per_pixel,
+                r.pass_reads_per_pixel(),
+                r.pass_reads_per_pixel() / control_row.pass_reads_per_pixel(),
+                cell(&r.cpu_ssro_ms, ""),
+                ratio_cell(&r.cpu_ssro_over_control),
+                r.cpu_plain_march_ms.median,
+                ratio_cell(&r.cpu_plain_march_over_control),
+                ratio_cell(&r.reference_over_control),
+                gpu_cell(&r.gpu_ssro_ms),
+            );
+        }
+    }
     if !by_tris.is_empty() {
         // The scene-size sweep as numbers: the claim is in the ratios, taken within rounds.
         table += &format!("\nScene size: the built-in nave at {w}x{h}, its meshes subdivided 0 to {levels} times (each triangle into 4; the same surfaces), the CPU SSRO pass and the reference each timed in the same rounds as the unsubdivided scene's (median of the per-round ratios; at level 0 the ratio is an A/A control).\n\n| triangles | CPU SSRO ms (min-max) | CPU SSRO / unsubdivided | reference ms (min-max) | reference / unsubdivided | GPU SSRO ms |\n|---|---|---|---|---|---|\n");
-        let cell =
-            |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
         for r in &by_tris {
             table += &format!(
                 "| {} | {} | {} | {} | {} | {} |\n",
@@ -1056,6 +1165,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let tris = |v: fn(&TriangleRow) -> f64| -> Vec<(f64, f64)> {
         by_tris.iter().map(|r| (r.triangles as f64, v(r))).collect()
     };
+    // (megapixels, v) of the pixel sweep and (step, v) of the step sweep.
+    let mpx = |v: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
+        by_size
+            .iter()
+            .map(|r| ((r.width * r.height) as f64 / 1e6, v(r)))
+            .collect()
+    };
+    let by_step_of = |v: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
+        by_step.iter().map(|r| (r.step_px as f64, v(r))).collect()
+    };
     let charts = [
         (
             "scaling_resolution.png",
@@ -1065,46 +1184,38 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![],
-                y_right_label: String::new(),
-                series: vec![
+                series_right: vec![
                     series(
-                        "CPU SSRO",
+                        "CPU SSRO ratio",
                         0,
-                        by_size
-                            .iter()
-                            .map(|r| ((r.width * r.height) as f64 / 1e6, r.cpu_ssro_ms.median))
-                            .collect(),
+                        mpx(&|r: &Row| ms(&r.cpu_ssro_over_control)),
                     ),
+                    series(
+                        "plain ratio",
+                        4,
+                        mpx(&|r: &Row| ms(&r.cpu_plain_march_over_control)),
+                    ),
+                    series(
+                        "reference ratio",
+                        2,
+                        mpx(&|r: &Row| ms(&r.reference_over_control)),
+                    ),
+                    series(
+                        "pixels ratio",
+                        5,
+                        mpx(&|r: &Row| (r.width * r.height) as f64 / (w * h) as f64),
+                    ),
+                ],
+                y_right_label: format!("ratio to {w}x{h}, same rounds"),
+                series: vec![
+                    series("CPU SSRO", 0, mpx(&|r: &Row| r.cpu_ssro_ms.median)),
                     series(
                         "CPU plain march",
                         4,
-                        by_size
-                            .iter()
-                            .map(|r| {
-                                (
-                                    (r.width * r.height) as f64 / 1e6,
-                                    r.cpu_plain_march_ms.median,
-                                )
-                            })
-                            .collect(),
+                        mpx(&|r: &Row| r.cpu_plain_march_ms.median),
                     ),
-                    series(
-                        "GPU SSRO",
-                        1,
-                        by_size
-                            .iter()
-                            .map(|r| ((r.width * r.height) as f64 / 1e6, ms(&r.gpu_ssro_ms)))
-                            .collect(),
-                    ),
-                    series(
-                        "reference",
-                        2,
-                        by_size
-                            .iter()
-                            .map(|r| ((r.width * r.height) as f64 / 1e6, r.reference_ms.median))
-                            .collect(),
-                    ),
+                    series("GPU SSRO", 1, mpx(&|r: &Row| ms(&r.gpu_ssro_ms))),
+                    series("reference", 2, mpx(&|r: &Row| r.reference_ms.median)),
                 ],
             },
         ),
@@ -1116,40 +1227,39 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![series(
-                    "tested/px",
-                    3,
-                    by_step
-                        .iter()
-                        .map(|r| (r.step_px as f64, r.tested_per_pixel))
-                        .collect(),
-                )],
-                y_right_label: "samples tested per pixel".into(),
-                series: vec![
+                series_right: vec![
                     series(
-                        "CPU SSRO",
+                        "CPU SSRO ratio",
                         0,
-                        by_step
-                            .iter()
-                            .map(|r| (r.step_px as f64, r.cpu_ssro_ms.median))
-                            .collect(),
+                        by_step_of(&|r: &Row| ms(&r.cpu_ssro_over_control)),
                     ),
+                    series(
+                        "plain ratio",
+                        4,
+                        by_step_of(&|r: &Row| ms(&r.cpu_plain_march_over_control)),
+                    ),
+                    series(
+                        "tested ratio",
+                        5,
+                        by_step_of(&|r: &Row| r.tested_per_pixel / control_row.tested_per_pixel),
+                    ),
+                    series(
+                        "pass reads ratio",
+                        3,
+                        by_step_of(&|r: &Row| {
+                            r.pass_reads_per_pixel() / control_row.pass_reads_per_pixel()
+                        }),
+                    ),
+                ],
+                y_right_label: format!("ratio to step {}, same rounds", nave.step),
+                series: vec![
+                    series("CPU SSRO", 0, by_step_of(&|r: &Row| r.cpu_ssro_ms.median)),
                     series(
                         "CPU plain march",
                         4,
-                        by_step
-                            .iter()
-                            .map(|r| (r.step_px as f64, r.cpu_plain_march_ms.median))
-                            .collect(),
+                        by_step_of(&|r: &Row| r.cpu_plain_march_ms.median),
                     ),
-                    series(
-                        "GPU SSRO",
-                        1,
-                        by_step
-                            .iter()
-                            .map(|r| (r.step_px as f64, ms(&r.gpu_ssro_ms)))
-                            .collect(),
-                    ),
+                    series("GPU SSRO", 1, by_step_of(&|r: &Row| ms(&r.gpu_ssro_ms))),
                 ],
             },
         ),

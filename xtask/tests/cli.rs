@@ -217,6 +217,37 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         let said = if bound <= 2.0 { "x: met" } else { "x: not met" };
         assert!(row.contains(&format!("{bound:.2}{said}")), "{row}");
     }
+    // The pixel and step sweeps: each point's CPU pass, plain march and reference with
+    // their ratios to the control frame's, taken in the same rounds, and a table row for
+    // each point with a cell for every column.
+    for (sweep, header) in [
+        ("resolution", "| size | pixels / control's |"),
+        ("step", "| step | tested/px | tested / control's |"),
+    ] {
+        let points = json["scaling"][sweep].as_array().unwrap();
+        assert_eq!(points.len(), 2, "--quick: two {sweep}s");
+        for r in points {
+            for k in [
+                "cpu_ssro_over_control",
+                "cpu_plain_march_over_control",
+                "reference_over_control",
+            ] {
+                let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
+                assert!(v.is_finite() && v > 0.0, "{sweep} {k}: {r}");
+            }
+        }
+        let table: Vec<&str> = md
+            .lines()
+            .skip_while(|l| !l.starts_with(header))
+            .take_while(|l| l.starts_with('|'))
+            .collect();
+        assert_eq!(table.len(), 2 + points.len(), "{sweep}: {md}");
+        for l in &table[2..] {
+            assert_eq!(cells(l), cells(table[0]), "{l}");
+        }
+    }
+    // The main cases are timed alone: they have no control.
+    assert!(case["cpu_ssro_over_control"].is_null(), "{case}");
     // The scene-size sweep: a row per level in both, each with its ratios to the
     // unsubdivided scene's times, taken in the same rounds.
     let levels = json["scaling"]["triangles"].as_array().unwrap();
