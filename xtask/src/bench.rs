@@ -46,6 +46,8 @@ struct TriangleRow {
     /// same rounds.
     cpu_ssro_over_unsubdivided: Stat,
     reference_over_unsubdivided: Stat,
+    /// The GPU pass's, timed in rounds of its own beside the unsubdivided scene's.
+    gpu_ssro_over_unsubdivided: Option<Stat>,
 }
 
 /// Median and spread of repeated timings, in ms.
@@ -163,16 +165,8 @@ impl Gpu {
         }
     }
 
-    /// Times the SSRO pass on `g` and returns its visibility too; with `beside`, also the
-    /// pass without its sparse samples, alternated rep by rep, whose visibility must be
-    /// the same bit for bit.
-    fn ssro(
-        &self,
-        g: &GBuffer,
-        c: &SsroConstants,
-        reps: usize,
-        beside: bool,
-    ) -> Result<(Stat, Option<Stat>, VisibilityMap)> {
+    /// Uploads `g` with a visibility target of its size, for [`Gpu::ssro`] to time.
+    fn target(&self, g: &GBuffer) -> Result<GpuFrame> {
         let ctx = &self.ctx;
         let up = ssro_gpu::upload_gbuffer(ctx, g)?;
         let out = ctx.device.create_texture(&wgpu::TextureDescriptor {
@@ -190,10 +184,35 @@ impl Gpu {
             view_formats: &[],
         });
         let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
-        let d2 = up
+        let depth2 = up
             .depth2
             .as_ref()
             .map(|t| t.create_view(&Default::default()));
+        Ok(GpuFrame {
+            views,
+            depth2,
+            _textures: (up, out),
+        })
+    }
+
+    /// Times the SSRO pass on `g` and returns its visibility too; with `beside`, also the
+    /// pass without its sparse samples, alternated rep by rep, whose visibility must be
+    /// the same bit for bit; with a `control`, also the pass on the control frame in the
+    /// same rounds, for the per-round ratios of `g`'s time to the control's.
+    fn ssro(
+        &self,
+        g: &GBuffer,
+        c: &SsroConstants,
+        reps: usize,
+        beside: bool,
+        control: Option<&Frame>,
+    ) -> Result<GpuTimes> {
+        let ctx = &self.ctx;
+        let frame = self.target(g)?;
+        let control = match control {
+            Some((_, _, cg, ck)) => Some((self.target(cg)?, ck)),
+            None => None,
+        };
         let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
         let resolve = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: None,
@@ -207,7 +226,7 @@ impl Gpu {
             usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
             mapped_at_creation: false,
         });
-        let once = |pass: &ssro_gpu::SsroPass| -> Result<f64> {
+        let once = |pass: &ssro_gpu::SsroPass, f: &GpuFrame, c: &SsroConstants| -> Result<f64> {
             let mut enc = ctx.device.create_command_encoder(&Default::default());
             let ts = self
                 .queries
@@ -218,10 +237,10 @@ impl Gpu {
                     end_of_pass_write_index: Some(1),
                 });
             let inputs = SsroInputs {
-                depth: &views[0],
-                normal: &views[1],
-                output: &views[2],
-                depth2: d2.as_ref(),
+                depth: &f.views[0],
+                normal: &f.views[1],
+                output: &f.views[2],
+                depth2: f.depth2.as_ref(),
             };
             pass.record_timed(&ctx.device, &mut enc, &inputs, c, &decode, ts)?;
             if let Some(q) = &self.queries {
@@ -250,28 +269,54 @@ impl Gpu {
                 ticks[1].saturating_sub(ticks[0]) as f64 * ctx.queue.get_timestamp_period() as f64;
             Ok(ns * 1e-6)
         };
-        let passes: &[&ssro_gpu::SsroPass] = if beside {
-            &[&self.pass, &self.no_sparse]
-        } else {
-            &[&self.pass]
-        };
-        for p in passes {
-            once(p)?;
+        // What each round times, in turn: the pass, then the pass without sparse samples,
+        // then the pass on the control frame, as asked.
+        let mut timed: Vec<(&ssro_gpu::SsroPass, &GpuFrame, &SsroConstants)> =
+            vec![(&self.pass, &frame, c)];
+        if beside {
+            timed.push((&self.no_sparse, &frame, c));
         }
-        let mut t = vec![vec![]; passes.len()];
-        for _ in 0..reps.max(1) {
-            for (p, t) in passes.iter().zip(&mut t) {
-                t.push(once(p)?);
+        if let Some((f, ck)) = &control {
+            timed.push((&self.pass, f, ck));
+        }
+        // The GPU's own time (timestamps, else the fenced wall time); round 0 warms up.
+        let mut t = vec![Vec::with_capacity(reps); timed.len()];
+        for round in 0..=reps.max(1) {
+            for (&(pass, f, c), t) in timed.iter().zip(&mut t) {
+                let ms = once(pass, f, c)?;
+                if round > 0 {
+                    t.push(ms);
+                }
             }
         }
         let vis = ssro_gpu::ssro_on_gbuffer(ctx, &self.pass, g, c)?;
         if beside && ssro_gpu::ssro_on_gbuffer(ctx, &self.no_sparse, g, c)? != vis {
             bail!("the GPU pass's visibility changes without its sparse samples");
         }
-        let mut t = t.into_iter().map(stat);
-        let first = t.next().expect("one pass at least");
-        Ok((first, t.next(), vis))
+        Ok(GpuTimes {
+            pass: stat(t[0].clone()),
+            no_sparse: beside.then(|| stat(t[1].clone())),
+            over_control: control.map(|_| round_ratios(&t[0], t.last().expect("timed"))),
+            vis,
+        })
     }
+}
+
+/// A G-buffer uploaded with its visibility target and the views the pass binds.
+struct GpuFrame {
+    /// Depth, normals and the visibility target.
+    views: [wgpu::TextureView; 3],
+    depth2: Option<wgpu::TextureView>,
+    _textures: (ssro_gpu::UploadedGBuffer, wgpu::Texture),
+}
+
+/// What [`Gpu::ssro`] measured.
+struct GpuTimes {
+    pass: Stat,
+    no_sparse: Option<Stat>,
+    /// Per-round ratios of the pass's time to the control frame's.
+    over_control: Option<Stat>,
+    vis: VisibilityMap,
 }
 
 /// Samples per pixel of a frame, summed with the very march that `visibility` runs.
@@ -344,6 +389,8 @@ struct Row {
     cpu_ssro_over_control: Option<Stat>,
     cpu_plain_march_over_control: Option<Stat>,
     reference_over_control: Option<Stat>,
+    /// The same for the GPU pass (timed in rounds of its own, beside the control's).
+    gpu_ssro_over_control: Option<Stat>,
 }
 
 impl Row {
@@ -514,10 +561,13 @@ fn row(
         Stat::default()
     };
     let (mut gpu_ssro, mut gpu_no_sparse, mut gpu_frame, mut mismatch) = (None, None, None, None);
+    let mut gpu_over_control = None;
     if let Some(gpu) = gpu {
-        let (s, no_sparse, gvis) = gpu.ssro(&g, &k, reps, frames)?;
-        gpu_no_sparse = no_sparse;
-        let m = ssro_conformance::run::mismatches(&vis, &gvis, &g, &k);
+        let times = gpu.ssro(&g, &k, reps, frames, control)?;
+        let s = times.pass;
+        gpu_no_sparse = times.no_sparse;
+        gpu_over_control = times.over_control;
+        let m = ssro_conformance::run::mismatches(&vis, &times.vis, &g, &k);
         if !m.unexplained.is_empty() {
             bail!(
                 "{}: GPU visibility differs beyond float margin at {:?}",
@@ -571,6 +621,7 @@ fn row(
         cpu_ssro_over_control: over_control(0),
         cpu_plain_march_over_control: over_control(1),
         reference_over_control: over_control(2),
+        gpu_ssro_over_control: gpu_over_control,
     })
 }
 
@@ -886,15 +937,16 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         )?;
         let [ssro, reference, base_ssro, base_reference] =
             <[Vec<f64>; 4]>::try_from(t).map_err(|_| anyhow::anyhow!("four series timed"))?;
-        let gpu_ms = match &gpu {
-            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false)?.0.median),
+        let gpu_times = match &gpu {
+            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false, control.as_ref())?),
             None => None,
         };
         by_tris.push(TriangleRow {
             triangles: p.scene.triangle_count(),
             cpu_ssro_ms: stat(ssro.clone()),
             reference_ms: stat(reference.clone()),
-            gpu_ssro_ms: gpu_ms,
+            gpu_ssro_ms: gpu_times.as_ref().map(|t| t.pass.median),
+            gpu_ssro_over_unsubdivided: gpu_times.and_then(|t| t.over_control),
             cpu_ssro_over_unsubdivided: round_ratios(&ssro, &base_ssro),
             reference_over_unsubdivided: round_ratios(&reference, &base_reference),
         });
@@ -1097,16 +1149,19 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     let ratio_cell = |s: &Option<Stat>| s.as_ref().map_or("-".into(), |s| cell(s, "x"));
     let gpu_cell = |s: &Option<Stat>| s.map_or("-".into(), |s| format!("{:.1}", s.median));
+    let pixels_ratio = |r: &Row| (r.width * r.height) as f64 / (w * h) as f64;
     if !by_size.is_empty() {
         // The pixel sweep as numbers: if the cost follows pixels, each time's ratio to
         // the control's follows the ratio of their pixels.
-        table += &format!("\nPixels: the built-in nave at step {}, {} sizes; each size's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (the nave at {w}x{h}; median of the per-round ratios, an A/A control at {w}x{h}). If a cost follows pixels, its ratio follows the pixels' ratio. The GPU pass has no control.\n\n| size | pixels / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference ms | reference / control | GPU SSRO ms |\n|---|---|---|---|---|---|---|---|---|\n", nave.step, by_size.len());
+        table += &format!("\nPixels: the built-in nave at step {}, {} sizes; each size's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (the nave at {w}x{h}; median of the per-round ratios, an A/A control at {w}x{h}). If a cost follows pixels, its ratio follows the pixels' ratio; but the radius spans more pixels as they grow, so a frame's samples grow faster than its pixels (\"tested\" and \"pass reads\": a frame's samples tested by the plain march and reads made by the pass, over the control's). The GPU pass is timed in rounds of its own beside the control frame's.\n\n| size | pixels / control's | tested / control's | pass reads / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference ms | reference / control | GPU SSRO ms | GPU SSRO / control |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", nave.step, by_size.len());
         for r in &by_size {
             table += &format!(
-                "| {}x{} | {:.2}x | {} | {} | {:.2} | {} | {:.2} | {} | {} |\n",
+                "| {}x{} | {:.2}x | {:.2}x | {:.2}x | {} | {} | {:.2} | {} | {:.2} | {} | {} | {} |\n",
                 r.width,
                 r.height,
-                (r.width * r.height) as f64 / (w * h) as f64,
+                pixels_ratio(r),
+                pixels_ratio(r) * r.tested_per_pixel / control_row.tested_per_pixel,
+                pixels_ratio(r) * r.pass_reads_per_pixel() / control_row.pass_reads_per_pixel(),
                 cell(&r.cpu_ssro_ms, ""),
                 ratio_cell(&r.cpu_ssro_over_control),
                 r.cpu_plain_march_ms.median,
@@ -1114,16 +1169,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 r.reference_ms.median,
                 ratio_cell(&r.reference_over_control),
                 gpu_cell(&r.gpu_ssro_ms),
+                ratio_cell(&r.gpu_ssro_over_control),
             );
         }
     }
     if !by_step.is_empty() {
         // The step sweep: the plain march's cost should follow the samples it tests, the
         // pass's the reads it makes.
-        table += &format!("\nStep: the built-in nave at {w}x{h}, steps of {} px; each step's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (step {}; median of the per-round ratios, an A/A control at step {}). The plain march's cost should follow its tested samples, the pass's its reads (depth texels and tile minima); the reference does not depend on the step, so its ratio is an A/A control at every step. The GPU pass has no control.\n\n| step | tested/px | tested / control's | pass reads/px | pass reads / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference / control | GPU SSRO ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n", steps.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "), nave.step, nave.step);
+        table += &format!("\nStep: the built-in nave at {w}x{h}, steps of {} px; each step's CPU SSRO pass, plain march and reference timed in the same rounds as the control frame's (step {}; median of the per-round ratios, an A/A control at step {}). The plain march's cost should follow its tested samples, the pass's its reads (depth texels and tile minima); the reference does not depend on the step, so its ratio is an A/A control at every step. The GPU pass is timed in rounds of its own beside the control frame's.\n\n| step | tested/px | tested / control's | pass reads/px | pass reads / control's | CPU SSRO ms (min-max) | CPU SSRO / control | plain march ms | plain march / control | reference / control | GPU SSRO ms | GPU SSRO / control |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n", steps.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "), nave.step, nave.step);
         for r in &by_step {
             table += &format!(
-                "| {} | {:.1} | {:.2}x | {:.1} | {:.2}x | {} | {} | {:.2} | {} | {} | {} |\n",
+                "| {} | {:.1} | {:.2}x | {:.1} | {:.2}x | {} | {} | {:.2} | {} | {} | {} | {} |\n",
                 r.step_px,
                 r.tested_per_pixel,
                 r.tested_per_pixel / control_row.tested_per_pixel,
@@ -1135,21 +1191,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 ratio_cell(&r.cpu_plain_march_over_control),
                 ratio_cell(&r.reference_over_control),
                 gpu_cell(&r.gpu_ssro_ms),
+                ratio_cell(&r.gpu_ssro_over_control),
             );
         }
     }
     if !by_tris.is_empty() {
         // The scene-size sweep as numbers: the claim is in the ratios, taken within rounds.
-        table += &format!("\nScene size: the built-in nave at {w}x{h}, its meshes subdivided 0 to {levels} times (each triangle into 4; the same surfaces), the CPU SSRO pass and the reference each timed in the same rounds as the unsubdivided scene's (median of the per-round ratios; at level 0 the ratio is an A/A control).\n\n| triangles | CPU SSRO ms (min-max) | CPU SSRO / unsubdivided | reference ms (min-max) | reference / unsubdivided | GPU SSRO ms |\n|---|---|---|---|---|---|\n");
+        table += &format!("\nScene size: the built-in nave at {w}x{h}, its meshes subdivided 0 to {levels} times (each triangle into 4; the same surfaces), the CPU SSRO pass and the reference each timed in the same rounds as the unsubdivided scene's (median of the per-round ratios; at level 0 the ratio is an A/A control); the GPU pass in rounds of its own beside the unsubdivided scene's.\n\n| triangles | CPU SSRO ms (min-max) | CPU SSRO / unsubdivided | reference ms (min-max) | reference / unsubdivided | GPU SSRO ms | GPU SSRO / unsubdivided |\n|---|---|---|---|---|---|---|\n");
         for r in &by_tris {
             table += &format!(
-                "| {} | {} | {} | {} | {} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} |\n",
                 r.triangles,
                 cell(&r.cpu_ssro_ms, ""),
                 cell(&r.cpu_ssro_over_unsubdivided, "x"),
                 cell(&r.reference_ms, ""),
                 cell(&r.reference_over_unsubdivided, "x"),
                 r.gpu_ssro_ms.map_or("-".into(), |v| format!("{v:.1}")),
+                ratio_cell(&r.gpu_ssro_over_unsubdivided),
             );
         }
     }
@@ -1201,9 +1259,25 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         mpx(&|r: &Row| ms(&r.reference_over_control)),
                     ),
                     series(
-                        "pixels ratio",
+                        "GPU SSRO ratio",
+                        1,
+                        mpx(&|r: &Row| ms(&r.gpu_ssro_over_control)),
+                    ),
+                    series("pixels ratio", 6, mpx(&|r: &Row| pixels_ratio(r))),
+                    series(
+                        "tested ratio",
                         5,
-                        mpx(&|r: &Row| (r.width * r.height) as f64 / (w * h) as f64),
+                        mpx(&|r: &Row| {
+                            pixels_ratio(r) * r.tested_per_pixel / control_row.tested_per_pixel
+                        }),
+                    ),
+                    series(
+                        "pass reads ratio",
+                        3,
+                        mpx(&|r: &Row| {
+                            pixels_ratio(r) * r.pass_reads_per_pixel()
+                                / control_row.pass_reads_per_pixel()
+                        }),
                     ),
                 ],
                 y_right_label: format!("ratio to {w}x{h}, same rounds"),
@@ -1237,6 +1311,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         "plain ratio",
                         4,
                         by_step_of(&|r: &Row| ms(&r.cpu_plain_march_over_control)),
+                    ),
+                    series(
+                        "GPU SSRO ratio",
+                        1,
+                        by_step_of(&|r: &Row| ms(&r.gpu_ssro_over_control)),
                     ),
                     series(
                         "tested ratio",
@@ -1281,6 +1360,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                         "reference ratio",
                         2,
                         tris(|r| r.reference_over_unsubdivided.median),
+                    ),
+                    series(
+                        "GPU SSRO ratio",
+                        1,
+                        tris(|r| r.gpu_ssro_over_unsubdivided.map_or(f64::NAN, |s| s.median)),
                     ),
                 ],
                 y_right_label: "ratio: time over level 0, same rounds".into(),

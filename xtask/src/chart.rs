@@ -25,13 +25,14 @@ pub struct Chart {
 }
 
 /// Distinct, colour-blind-friendly line colours.
-pub const COLORS: [[u8; 3]; 6] = [
+pub const COLORS: [[u8; 3]; 7] = [
     [0, 114, 178],
     [213, 94, 0],
     [0, 158, 115],
     [204, 121, 167],
     [230, 159, 0],
     [86, 180, 233],
+    [120, 120, 120],
 ];
 
 const W: u32 = 900;

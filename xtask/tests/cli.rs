@@ -235,6 +235,12 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
                 let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
                 assert!(v.is_finite() && v > 0.0, "{sweep} {k}: {r}");
             }
+            // The GPU pass has its ratio where it was timed.
+            assert_eq!(
+                r["gpu_ssro_ms"].is_null(),
+                r["gpu_ssro_over_control"].is_null(),
+                "{sweep}: {r}"
+            );
         }
         let table: Vec<&str> = md
             .lines()
@@ -257,6 +263,11 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
             let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
             assert!(v.is_finite() && v > 0.0, "{k}: {r}");
         }
+        assert_eq!(
+            r["gpu_ssro_ms"].is_null(),
+            r["gpu_ssro_over_unsubdivided"].is_null(),
+            "{r}"
+        );
     }
     let tri_rows: Vec<&str> = md
         .lines()
