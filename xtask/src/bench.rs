@@ -382,6 +382,9 @@ struct Row {
     pass_probed_occluded: u64,
     cpu_ns_per_tested_sample: f64,
     speedup_vs_reference: f64,
+    /// The reference's time over the CPU pass's within each round (they run in the same
+    /// rounds): what a burst of load moves less than the ratio of their medians.
+    reference_over_cpu_ssro_per_round: Stat,
     gpu_vs_cpu_mismatch: Option<f64>,
     /// In the pixel and step sweeps: the per-round ratios of this frame's CPU pass, plain
     /// march and reference to the control frame's (the built-in nave at the bench's size
@@ -594,6 +597,7 @@ fn row(
         step_px: p.params.step_px,
         radius: p.params.radius,
         speedup_vs_reference: reference_ms.median / cpu_ssro.median,
+        reference_over_cpu_ssro_per_round: round_ratios(&t[2], &t[0]),
         cpu_ns_per_tested_sample: cpu_ssro.median * 1e6 / stats.tested.max(1) as f64,
         cpu_ssro_ms: cpu_ssro,
         cpu_plain_march_ms: cpu_plain,
@@ -1015,18 +1019,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
+    let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     for r in &rows {
         let bound_ms = bound_ms_of(r);
         let scattered_ms = samples_of(r) / scattered_rate * 1e3;
         let own_ms = own_bound_ms_of(r);
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
+            cell(&r.reference_over_cpu_ssro_per_round, "x"),
             r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
@@ -1146,7 +1152,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         .iter()
         .find(|r| r.case == nave.name)
         .expect("the nave is a case");
-    let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     let ratio_cell = |s: &Option<Stat>| s.as_ref().map_or("-".into(), |s| cell(s, "x"));
     let gpu_cell = |s: &Option<Stat>| s.map_or("-".into(), |s| format!("{:.1}", s.median));
     let pixels_ratio = |r: &Row| (r.width * r.height) as f64 / (w * h) as f64;

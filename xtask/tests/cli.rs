@@ -152,6 +152,11 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
     assert!(case["reference_ms"]["median"].as_f64().unwrap() > 0.0);
     assert!(case["tested_per_pixel"].as_f64().unwrap() > 0.0);
     assert!(case["bound_ms"].as_f64().unwrap() > 0.0);
+    // Beside the ratio of the medians, the reference's time over the pass's within rounds.
+    let per_round = case["reference_over_cpu_ssro_per_round"]["median"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!(per_round.is_finite() && per_round > 0.0, "{case}");
     // The bound's FMA rate was measured, and it counts at least one FMA a lane a cycle.
     let bound = &json["bound"];
     assert!(
