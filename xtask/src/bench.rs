@@ -870,19 +870,24 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     } else {
         vec![(640, 512), (1280, 1024), (1920, 1536), (2560, 2048)]
     };
-    let mut by_size = vec![];
-    for &(sw, sh) in &sizes {
-        eprintln!("scaling: {sw}x{sh}");
-        by_size.push(row(
-            &nave,
-            sw,
-            sh,
+    // One point of the pixel or step sweep: fewer repetitions, no whole frames, timed
+    // beside the control.
+    let point = |c: &Case, w: u32, h: u32| {
+        row(
+            c,
+            w,
+            h,
             reps.min(5),
             gpu.as_ref(),
             false,
             &rates,
             control.as_ref(),
-        )?);
+        )
+    };
+    let mut by_size = vec![];
+    for &(sw, sh) in &sizes {
+        eprintln!("scaling: {sw}x{sh}");
+        by_size.push(point(&nave, sw, sh)?);
     }
     let steps: Vec<f32> = if !sweeps {
         vec![]
@@ -898,16 +903,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             step,
             ..nave.clone()
         };
-        by_step.push(row(
-            &c,
-            w,
-            h,
-            reps.min(5),
-            gpu.as_ref(),
-            false,
-            &rates,
-            control.as_ref(),
-        )?);
+        by_step.push(point(&c, w, h)?);
     }
     let levels = if quick { 1 } else { 4 };
     let mut by_tris = vec![];
@@ -1228,16 +1224,48 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let tris = |v: fn(&TriangleRow) -> f64| -> Vec<(f64, f64)> {
         by_tris.iter().map(|r| (r.triangles as f64, v(r))).collect()
     };
-    // (megapixels, v) of the pixel sweep and (step, v) of the step sweep.
-    let mpx = |v: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
-        by_size
-            .iter()
-            .map(|r| ((r.width * r.height) as f64 / 1e6, v(r)))
-            .collect()
+    // The lines the pixel and step sweeps share, given where a point lies on the x axis
+    // and how many times the control's pixels it has: (left, right).
+    let sweep_lines = |points: &[Row], x: fn(&Row) -> f64, pixels: &dyn Fn(&Row) -> f64| {
+        let of = |v: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
+            points.iter().map(|r| (x(r), v(r))).collect()
+        };
+        let left = vec![
+            series("CPU SSRO", 0, of(&|r| r.cpu_ssro_ms.median)),
+            series("CPU plain march", 4, of(&|r| r.cpu_plain_march_ms.median)),
+            series("GPU SSRO", 1, of(&|r| ms(&r.gpu_ssro_ms))),
+            series("reference", 2, of(&|r| r.reference_ms.median)),
+        ];
+        let right = vec![
+            series("CPU SSRO ratio", 0, of(&|r| ms(&r.cpu_ssro_over_control))),
+            series(
+                "plain ratio",
+                4,
+                of(&|r| ms(&r.cpu_plain_march_over_control)),
+            ),
+            series("GPU SSRO ratio", 1, of(&|r| ms(&r.gpu_ssro_over_control))),
+            series("reference ratio", 2, of(&|r| ms(&r.reference_over_control))),
+            series("pixels ratio", 6, of(pixels)),
+            series(
+                "tested ratio",
+                5,
+                of(&|r| pixels(r) * r.tested_per_pixel / control_row.tested_per_pixel),
+            ),
+            series(
+                "pass reads ratio",
+                3,
+                of(&|r| pixels(r) * r.pass_reads_per_pixel() / control_row.pass_reads_per_pixel()),
+            ),
+        ];
+        (left, right)
     };
-    let by_step_of = |v: &dyn Fn(&Row) -> f64| -> Vec<(f64, f64)> {
-        by_step.iter().map(|r| (r.step_px as f64, v(r))).collect()
-    };
+    let megapixels: fn(&Row) -> f64 = |r| (r.width * r.height) as f64 / 1e6;
+    let (size_left, size_right) = sweep_lines(&by_size, megapixels, &pixels_ratio);
+    // The step sweep's frames all have the control's pixels, and the reference does not
+    // depend on the step: its ratio stays as an A/A control, its time goes.
+    let (mut step_left, mut step_right) = sweep_lines(&by_step, |r| r.step_px as f64, &|_| 1.0);
+    step_left.retain(|s| s.name != "reference");
+    step_right.retain(|s| s.name != "pixels ratio");
     let charts = [
         (
             "scaling_resolution.png",
@@ -1247,55 +1275,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![
-                    series(
-                        "CPU SSRO ratio",
-                        0,
-                        mpx(&|r: &Row| ms(&r.cpu_ssro_over_control)),
-                    ),
-                    series(
-                        "plain ratio",
-                        4,
-                        mpx(&|r: &Row| ms(&r.cpu_plain_march_over_control)),
-                    ),
-                    series(
-                        "reference ratio",
-                        2,
-                        mpx(&|r: &Row| ms(&r.reference_over_control)),
-                    ),
-                    series(
-                        "GPU SSRO ratio",
-                        1,
-                        mpx(&|r: &Row| ms(&r.gpu_ssro_over_control)),
-                    ),
-                    series("pixels ratio", 6, mpx(&|r: &Row| pixels_ratio(r))),
-                    series(
-                        "tested ratio",
-                        5,
-                        mpx(&|r: &Row| {
-                            pixels_ratio(r) * r.tested_per_pixel / control_row.tested_per_pixel
-                        }),
-                    ),
-                    series(
-                        "pass reads ratio",
-                        3,
-                        mpx(&|r: &Row| {
-                            pixels_ratio(r) * r.pass_reads_per_pixel()
-                                / control_row.pass_reads_per_pixel()
-                        }),
-                    ),
-                ],
+                series_right: size_right,
                 y_right_label: format!("ratio to {w}x{h}, same rounds"),
-                series: vec![
-                    series("CPU SSRO", 0, mpx(&|r: &Row| r.cpu_ssro_ms.median)),
-                    series(
-                        "CPU plain march",
-                        4,
-                        mpx(&|r: &Row| r.cpu_plain_march_ms.median),
-                    ),
-                    series("GPU SSRO", 1, mpx(&|r: &Row| ms(&r.gpu_ssro_ms))),
-                    series("reference", 2, mpx(&|r: &Row| r.reference_ms.median)),
-                ],
+                series: size_left,
             },
         ),
         (
@@ -1306,45 +1288,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 y_label: "ms".into(),
                 log_x: true,
                 log_y: true,
-                series_right: vec![
-                    series(
-                        "CPU SSRO ratio",
-                        0,
-                        by_step_of(&|r: &Row| ms(&r.cpu_ssro_over_control)),
-                    ),
-                    series(
-                        "plain ratio",
-                        4,
-                        by_step_of(&|r: &Row| ms(&r.cpu_plain_march_over_control)),
-                    ),
-                    series(
-                        "GPU SSRO ratio",
-                        1,
-                        by_step_of(&|r: &Row| ms(&r.gpu_ssro_over_control)),
-                    ),
-                    series(
-                        "tested ratio",
-                        5,
-                        by_step_of(&|r: &Row| r.tested_per_pixel / control_row.tested_per_pixel),
-                    ),
-                    series(
-                        "pass reads ratio",
-                        3,
-                        by_step_of(&|r: &Row| {
-                            r.pass_reads_per_pixel() / control_row.pass_reads_per_pixel()
-                        }),
-                    ),
-                ],
+                series_right: step_right,
                 y_right_label: format!("ratio to step {}, same rounds", nave.step),
-                series: vec![
-                    series("CPU SSRO", 0, by_step_of(&|r: &Row| r.cpu_ssro_ms.median)),
-                    series(
-                        "CPU plain march",
-                        4,
-                        by_step_of(&|r: &Row| r.cpu_plain_march_ms.median),
-                    ),
-                    series("GPU SSRO", 1, by_step_of(&|r: &Row| ms(&r.gpu_ssro_ms))),
-                ],
+                series: step_left,
             },
         ),
         (

@@ -222,28 +222,42 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         let said = if bound <= 2.0 { "x: met" } else { "x: not met" };
         assert!(row.contains(&format!("{bound:.2}{said}")), "{row}");
     }
-    // The pixel and step sweeps: each point's CPU pass, plain march and reference with
-    // their ratios to the control frame's, taken in the same rounds, and a table row for
-    // each point with a cell for every column.
-    for (sweep, header) in [
-        ("resolution", "| size | pixels / control's |"),
-        ("step", "| step | tested/px | tested / control's |"),
+    // The three sweeps: each point's CPU pass and reference (and plain march, but for the
+    // triangle sweep) with their ratios to the control frame's, taken in the same rounds,
+    // the GPU pass's where it was timed, and a table row for each point with a cell for
+    // every column. --quick sweeps two points of each.
+    let control = |k: &str| format!("{k}_over_control");
+    let unsubdivided = |k: &str| format!("{k}_over_unsubdivided");
+    for (sweep, header, ratio, keys) in [
+        (
+            "resolution",
+            "| size | pixels / control's |",
+            &control as &dyn Fn(&str) -> String,
+            &["cpu_ssro", "cpu_plain_march", "reference"][..],
+        ),
+        (
+            "step",
+            "| step | tested/px | tested / control's |",
+            &control,
+            &["cpu_ssro", "cpu_plain_march", "reference"],
+        ),
+        (
+            "triangles",
+            "| triangles | CPU SSRO ms",
+            &unsubdivided,
+            &["cpu_ssro", "reference"],
+        ),
     ] {
         let points = json["scaling"][sweep].as_array().unwrap();
-        assert_eq!(points.len(), 2, "--quick: two {sweep}s");
+        assert_eq!(points.len(), 2, "--quick: two {sweep} points");
         for r in points {
-            for k in [
-                "cpu_ssro_over_control",
-                "cpu_plain_march_over_control",
-                "reference_over_control",
-            ] {
-                let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
+            for k in keys {
+                let v = r[ratio(k)]["median"].as_f64().unwrap_or(f64::NAN);
                 assert!(v.is_finite() && v > 0.0, "{sweep} {k}: {r}");
             }
-            // The GPU pass has its ratio where it was timed.
             assert_eq!(
                 r["gpu_ssro_ms"].is_null(),
-                r["gpu_ssro_over_control"].is_null(),
+                r[ratio("gpu_ssro")].is_null(),
                 "{sweep}: {r}"
             );
         }
@@ -256,34 +270,14 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         for l in &table[2..] {
             assert_eq!(cells(l), cells(table[0]), "{l}");
         }
+        if sweep == "triangles" {
+            for (l, r) in table[2..].iter().zip(points) {
+                assert!(l.starts_with(&format!("| {} |", r["triangles"])), "{l}");
+            }
+        }
     }
     // The main cases are timed alone: they have no control.
     assert!(case["cpu_ssro_over_control"].is_null(), "{case}");
-    // The scene-size sweep: a row per level in both, each with its ratios to the
-    // unsubdivided scene's times, taken in the same rounds.
-    let levels = json["scaling"]["triangles"].as_array().unwrap();
-    assert_eq!(levels.len(), 2, "--quick subdivides once");
-    for r in levels {
-        for k in ["cpu_ssro_over_unsubdivided", "reference_over_unsubdivided"] {
-            let v = r[k]["median"].as_f64().unwrap_or(f64::NAN);
-            assert!(v.is_finite() && v > 0.0, "{k}: {r}");
-        }
-        assert_eq!(
-            r["gpu_ssro_ms"].is_null(),
-            r["gpu_ssro_over_unsubdivided"].is_null(),
-            "{r}"
-        );
-    }
-    let tri_rows: Vec<&str> = md
-        .lines()
-        .skip_while(|l| !l.starts_with("| triangles | CPU SSRO ms"))
-        .take_while(|l| l.starts_with('|'))
-        .collect();
-    assert_eq!(tri_rows.len(), 2 + levels.len(), "{md}");
-    for (l, r) in tri_rows[2..].iter().zip(levels) {
-        assert_eq!(cells(l), cells(tri_rows[0]), "{l}");
-        assert!(l.starts_with(&format!("| {} |", r["triangles"])), "{l}");
-    }
 }
 
 #[test]
