@@ -90,10 +90,7 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 /// turn, timing each with the wall clock: a burst of load on a shared machine then falls
 /// on all of them alike, and their ratios stay honest. `t[k][r]` is `fs[k]`'s time in
 /// round `r`, in ms, for ratios taken within a round.
-fn interleaved_times(
-    reps: usize,
-    fs: &mut [&mut dyn FnMut() -> Result<()>],
-) -> Result<Vec<Vec<f64>>> {
+fn interleaved_times(reps: usize, fs: &mut [Timed<'_>]) -> Result<Vec<Vec<f64>>> {
     for f in fs.iter_mut() {
         f()?;
     }
@@ -106,6 +103,49 @@ fn interleaved_times(
         }
     }
     Ok(t)
+}
+
+/// One thing [`interleaved_times`] times: a call is one run.
+type Timed<'a> = Box<dyn FnMut() -> Result<()> + 'a>;
+
+/// The CPU pass, with or without its plain march beside it, and the ray-traced reference
+/// on one frame, as closures to time in turn; the passes' outputs stay here, to be
+/// checked after.
+struct CpuRuns {
+    pass: ssro_cpu::CpuSsro,
+    plain: Option<ssro_cpu::CpuSsro>,
+    vis: VisibilityMap,
+    plain_vis: VisibilityMap,
+}
+
+impl CpuRuns {
+    fn new(plain: bool) -> Self {
+        CpuRuns {
+            pass: ssro_cpu::CpuSsro::new(),
+            plain: plain.then(plain_pass),
+            vis: VisibilityMap::default(),
+            plain_vis: VisibilityMap::default(),
+        }
+    }
+
+    /// The pass, the plain march (where asked) and the reference on `frame`, in order.
+    fn on<'a>(&'a mut self, (p, bvh, g, k): &'a Frame) -> Vec<Timed<'a>> {
+        let CpuRuns {
+            pass,
+            plain,
+            vis,
+            plain_vis,
+        } = self;
+        let mut fs: Vec<Timed<'a>> = vec![Box::new(move || Ok(pass.run(g, k, vis)?))];
+        if let Some(plain) = plain {
+            fs.push(Box::new(move || Ok(plain.run(g, k, plain_vis)?)));
+        }
+        fs.push(Box::new(move || {
+            ssro_cpu::reference_visibility(bvh, g, &p.camera, p.params.radius, None)?;
+            Ok(())
+        }));
+        fs
+    }
 }
 
 /// The median and spread of `a[r] / b[r]` over the rounds `r`.
@@ -426,9 +466,8 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<Frame> {
 /// The best rate of cached reads (`march_read_rate(16, ..)`) and the best all-core
 /// clock ([`measured_ghz`]) and FMA rate ([`measured_fma_rate`]) seen so far in the run.
 /// Each timed round of the CPU pass measures all three again beside the pass, so that the
-/// bound rests on the fastest the
-/// machine was seen to read and to run, not on one moment of a shared machine: a slow
-/// moment would raise the bound and flatter the pass. (On the EPYC VM the clock seen at
+/// bound rests on the fastest the machine was seen to read and to run, not on one moment
+/// of a shared machine: a slow moment would raise the bound and flatter the pass. (On the EPYC VM the clock seen at
 /// the end of one run was 2.45 GHz, and 2.86 in another a few minutes before.)
 #[derive(Default)]
 struct BestRates {
@@ -475,7 +514,8 @@ fn row(
     rates: &BestRates,
     control: Option<&Frame>,
 ) -> Result<Row> {
-    let (p, bvh, g, k) = prepare(c, w, h)?;
+    let frame = prepare(c, w, h)?;
+    let (p, bvh, g, k) = &frame;
     let t = Instant::now();
     let _ = SceneBvh::build(&p.scene)?;
     let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -483,72 +523,48 @@ fn row(
     // beside it the same pass without the empty-space skip and the probes (every sample
     // of the plain march read, in order) and the ray-traced reference, in turn.
     let cam: &Camera = &p.camera;
-    let (mut pass, mut plain) = (ssro_cpu::CpuSsro::new(), plain_pass());
-    let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
-    let mut run_pass = || -> Result<()> { Ok(pass.run(&g, &k, &mut vis)?) };
-    let mut run_plain = || -> Result<()> { Ok(plain.run(&g, &k, &mut plain_vis)?) };
-    let mut run_reference = || -> Result<()> {
-        ssro_cpu::reference_visibility(&bvh, &g, cam, p.params.radius, None)?;
-        Ok(())
-    };
+    let (mut own, mut beside) = (CpuRuns::new(true), CpuRuns::new(true));
+    let mut fs = own.on(&frame);
     // The bound's read rate, clock and FMA rate, in the same rounds (their own time is
     // not used).
-    let mut run_rates = || -> Result<()> {
+    fs.push(Box::new(|| {
         rates.measure(2);
         Ok(())
-    };
-    let mut control_fs: Vec<Box<dyn FnMut() -> Result<()> + '_>> = match control {
-        None => vec![],
-        Some((cp, cbvh, cg, ck)) => {
-            let (mut pass, mut plain) = (ssro_cpu::CpuSsro::new(), plain_pass());
-            let (mut vis, mut plain_vis) = (VisibilityMap::default(), VisibilityMap::default());
-            vec![
-                Box::new(move || Ok(pass.run(cg, ck, &mut vis)?)),
-                Box::new(move || Ok(plain.run(cg, ck, &mut plain_vis)?)),
-                Box::new(move || {
-                    ssro_cpu::reference_visibility(cbvh, cg, &cp.camera, cp.params.radius, None)?;
-                    Ok(())
-                }),
-            ]
-        }
-    };
-    let mut fs: Vec<&mut dyn FnMut() -> Result<()>> = vec![
-        &mut run_pass,
-        &mut run_plain,
-        &mut run_reference,
-        &mut run_rates,
-    ];
-    fs.extend(
-        control_fs
-            .iter_mut()
-            .map(|f| &mut **f as &mut dyn FnMut() -> Result<()>),
-    );
+    }));
+    if let Some(control) = control {
+        fs.extend(beside.on(control));
+    }
     let t = interleaved_times(reps, &mut fs)?;
     drop(fs);
-    drop(control_fs);
+    let CpuRuns {
+        mut pass,
+        vis,
+        plain_vis,
+        ..
+    } = own;
     let [cpu_ssro, cpu_plain, reference_ms] = [0, 1, 2].map(|i| stat(t[i].clone()));
     // Each of the frame's times over the control's in the same round (none without one).
     let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[i], c));
     // Nothing gets faster by changing results: the timed output is the specification's.
-    let spec = ssro_conformance::run::spec(&g, &k);
+    let spec = ssro_conformance::run::spec(g, k);
     if vis != spec || plain_vis != spec {
         bail!(
             "{}: the timed CPU visibility differs from the core functions",
             c.name
         );
     }
-    let (stats, surface, occluded) = march_stats(&g, &k);
+    let (stats, surface, occluded) = march_stats(g, k);
     // What the timed pass itself read (counted in a run of its own, not timed).
     let mut tallied = VisibilityMap::default();
-    let work: ssro_cpu::lanes::MarchWork = pass.run_tallied(&g, &k, &mut tallied)?;
+    let work: ssro_cpu::lanes::MarchWork = pass.run_tallied(g, k, &mut tallied)?;
     if tallied != spec {
         bail!("{}: the counted CPU visibility differs", c.name);
     }
     let sh = p.env.irradiance_sh9();
     let cpu_frame = if frames {
         measure(reps.min(5), || {
-            let g = ssro_cpu::render_gbuffer(&bvh, cam, None)?;
-            let v = ssro_cpu::ssro_pass(&g, &k)?;
+            let g = ssro_cpu::render_gbuffer(bvh, cam, None)?;
+            let v = ssro_cpu::ssro_pass(&g, k)?;
             ssro_cpu::composite(
                 &g,
                 &v,
@@ -566,11 +582,11 @@ fn row(
     let (mut gpu_ssro, mut gpu_no_sparse, mut gpu_frame, mut mismatch) = (None, None, None, None);
     let mut gpu_over_control = None;
     if let Some(gpu) = gpu {
-        let times = gpu.ssro(&g, &k, reps, frames, control)?;
+        let times = gpu.ssro(g, k, reps, frames, control)?;
         let s = times.pass;
         gpu_no_sparse = times.no_sparse;
         gpu_over_control = times.over_control;
-        let m = ssro_conformance::run::mismatches(&vis, &times.vis, &g, &k);
+        let m = ssro_conformance::run::mismatches(&vis, &times.vis, g, k);
         if !m.unexplained.is_empty() {
             bail!(
                 "{}: GPU visibility differs beyond float margin at {:?}",
@@ -583,7 +599,7 @@ fn row(
         if frames {
             let r = ssro_gpu::Renderer::new(&gpu.ctx, &p.scene, &p.env)?;
             gpu_frame = Some(measure(reps.min(5), || {
-                r.render_timed(&gpu.ctx, cam, &k)?;
+                r.render_timed(&gpu.ctx, cam, k)?;
                 Ok(())
             })?);
         }
@@ -749,15 +765,16 @@ fn best_all_core_mean(runs: usize, f: impl Fn() -> f64 + Sync) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The `f32` fused multiply-adds one core makes per second, lane by lane, as independent
-/// chains of them run on every thread of the pool at once: the mean over the threads, the
-/// best of `runs` short runs (about 30 ms each with two 256-bit FMA units at 3 GHz). Independent chains of [`ssro_cpu::lanes::F32s`], each
-/// `a = a * b + c`: 10 registers of them (10 chains in AVX-512 registers, 5 of two
-/// registers each without), enough to keep two FMA units of 4 cycles' latency busy and
-/// few enough to stay in registers (8 chains of two AVX registers each measured one FMA a
-/// cycle on a Zen 3 whose two units a C probe with 10 chains kept busy). The values stay
-/// finite and the compiler cannot merge steps. Where the build has no FMA, `mul_add` is a
-/// multiply and an add, and the rate counts those pairs.
+/// The `f32` fused multiply-adds one core makes per second, lane by lane, run on every
+/// thread of the pool at once: the mean over the threads, the best of `runs` short runs
+/// (about 30 ms each with two 256-bit FMA units at 3 GHz). The chains are independent
+/// [`ssro_cpu::lanes::F32s`], each `a = a * b + c`, 10 registers of them (10 chains in
+/// AVX-512 registers, 5 of two registers each without): enough to keep two FMA units of 4
+/// cycles' latency busy, and few enough to stay in registers (8 chains of two AVX
+/// registers each measured one FMA a cycle on a Zen 3 whose two units a C probe with 10
+/// chains kept busy). The values stay finite and the compiler cannot merge steps. Where
+/// the build has no FMA, `mul_add` is a multiply and an add, and the rate counts those
+/// pairs.
 fn measured_fma_rate(runs: usize) -> f64 {
     use ssro_cpu::lanes::{F32s, LANES};
     const CHAINS: usize = if cfg!(target_feature = "avx512f") {
@@ -916,33 +933,24 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!("scaling: {} triangles", p.scene.triangle_count());
         let bvh = SceneBvh::build(&p.scene)?;
         let g = ssro_cpu::render_gbuffer(&bvh, &p.camera, None)?;
-        let (bp, bbvh, bg, bk) = control.as_ref().expect("made for the sweeps");
-        let mut pass = ssro_cpu::CpuSsro::new();
-        let mut base_pass = ssro_cpu::CpuSsro::new();
-        let (mut vis, mut base_vis) = (VisibilityMap::default(), VisibilityMap::default());
-        let t = interleaved_times(
-            reps.min(5),
-            &mut [
-                &mut || -> Result<()> { Ok(pass.run(&g, &k, &mut vis)?) },
-                &mut || -> Result<()> {
-                    ssro_cpu::reference_visibility(&bvh, &g, &p.camera, p.params.radius, None)?;
-                    Ok(())
-                },
-                &mut || -> Result<()> { Ok(base_pass.run(bg, bk, &mut base_vis)?) },
-                &mut || -> Result<()> {
-                    ssro_cpu::reference_visibility(bbvh, bg, &bp.camera, bp.params.radius, None)?;
-                    Ok(())
-                },
-            ],
-        )?;
+        let triangles = p.scene.triangle_count();
+        let level_frame = (p, bvh, g, k);
+        let base = control.as_ref().expect("made for the sweeps");
+        // The level's pass and reference, then the unsubdivided scene's, in each round.
+        let (mut own, mut beside) = (CpuRuns::new(false), CpuRuns::new(false));
+        let mut fs = own.on(&level_frame);
+        fs.extend(beside.on(base));
+        let t = interleaved_times(reps.min(5), &mut fs)?;
+        drop(fs);
         let [ssro, reference, base_ssro, base_reference] =
             <[Vec<f64>; 4]>::try_from(t).map_err(|_| anyhow::anyhow!("four series timed"))?;
+        let (_, _, g, k) = &level_frame;
         let gpu_times = match &gpu {
-            Some(gp) => Some(gp.ssro(&g, &k, reps.min(5), false, control.as_ref())?),
+            Some(gp) => Some(gp.ssro(g, k, reps.min(5), false, control.as_ref())?),
             None => None,
         };
         by_tris.push(TriangleRow {
-            triangles: p.scene.triangle_count(),
+            triangles,
             cpu_ssro_ms: stat(ssro.clone()),
             reference_ms: stat(reference.clone()),
             gpu_ssro_ms: gpu_times.as_ref().map(|t| t.pass.median),
