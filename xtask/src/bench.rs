@@ -90,19 +90,33 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 /// turn, timing each with the wall clock: a burst of load on a shared machine then falls
 /// on all of them alike, and their ratios stay honest. `t[k][r]` is `fs[k]`'s time in
 /// round `r`, in ms, for ratios taken within a round.
+///
+/// Odd rounds run `fs` in reverse ([`round_order`]), so that none of them always follows
+/// the same one (and finds its caches as that one left them).
 fn interleaved_times(reps: usize, fs: &mut [Timed<'_>]) -> Result<Vec<Vec<f64>>> {
     for f in fs.iter_mut() {
         f()?;
     }
     let mut t = vec![Vec::with_capacity(reps); fs.len()];
-    for _ in 0..reps.max(1) {
-        for (f, t) in fs.iter_mut().zip(t.iter_mut()) {
+    for round in 0..reps.max(1) {
+        for k in round_order(round, fs.len()) {
             let s = Instant::now();
-            f()?;
-            t.push(s.elapsed().as_secs_f64() * 1e3);
+            fs[k]()?;
+            t[k].push(s.elapsed().as_secs_f64() * 1e3);
         }
     }
     Ok(t)
+}
+
+/// The order in which round `round` (from 0) runs `n` timed things: as given in even
+/// rounds, reversed in odd ones. In the GPU sweeps, where the point always ran before the
+/// control, the control against itself once gave 0.91x on lavapipe.
+fn round_order(round: usize, n: usize) -> Vec<usize> {
+    if round.is_multiple_of(2) {
+        (0..n).collect()
+    } else {
+        (0..n).rev().collect()
+    }
 }
 
 /// One thing [`interleaved_times`] times: a call is one run.
@@ -319,14 +333,16 @@ impl Gpu {
         if let Some((f, ck)) = &control {
             timed.push((&self.pass, f, ck));
         }
-        // The GPU's own time (timestamps, else the fenced wall time); round 0 warms up.
+        // The GPU's own time (timestamps, else the fenced wall time); round 0 warms up,
+        // and the timed rounds alternate their order as the CPU's do.
         let mut t = vec![Vec::with_capacity(reps); timed.len()];
-        for round in 0..=reps.max(1) {
-            for (&(pass, f, c), t) in timed.iter().zip(&mut t) {
-                let ms = once(pass, f, c)?;
-                if round > 0 {
-                    t.push(ms);
-                }
+        for &(pass, f, c) in &timed {
+            once(pass, f, c)?;
+        }
+        for round in 0..reps.max(1) {
+            for k in round_order(round, timed.len()) {
+                let (pass, f, c) = timed[k];
+                t[k].push(once(pass, f, c)?);
             }
         }
         let vis = ssro_gpu::ssro_on_gbuffer(ctx, &self.pass, g, c)?;
@@ -395,6 +411,9 @@ struct Row {
     step_px: f32,
     radius: f32,
     cpu_ssro_ms: Stat,
+    /// The CPU pass's time in each round, and the bound's rates measured in that round.
+    cpu_ssro_ms_per_round: Vec<f64>,
+    rates_per_round: Vec<Rates>,
     cpu_plain_march_ms: Stat,
     gpu_ssro_ms: Option<Stat>,
     /// The GPU pass without its sparse samples first, on the bench's cases.
@@ -476,12 +495,30 @@ struct BestRates {
     fma: std::cell::Cell<f64>,
 }
 
+/// What one measurement of the bound's rates saw.
+#[derive(Clone, Copy, Debug, Serialize)]
+struct Rates {
+    /// Cached reads a second, on all cores.
+    reads: f64,
+    /// The all-core clock, GHz.
+    ghz: f64,
+    /// Lane FMAs a core makes per second.
+    fma: f64,
+}
+
 impl BestRates {
-    fn measure(&self, runs: usize) {
-        self.reads
-            .set(self.reads.get().max(march_read_rate(16, runs)));
-        self.ghz.set(self.ghz.get().max(measured_ghz(runs)));
-        self.fma.set(self.fma.get().max(measured_fma_rate(runs)));
+    /// Measures the three rates (the best of `runs` runs each), keeps the best seen, and
+    /// returns this measurement's.
+    fn measure(&self, runs: usize) -> Rates {
+        let now = Rates {
+            reads: march_read_rate(16, runs),
+            ghz: measured_ghz(runs),
+            fma: measured_fma_rate(runs),
+        };
+        self.reads.set(self.reads.get().max(now.reads));
+        self.ghz.set(self.ghz.get().max(now.ghz));
+        self.fma.set(self.fma.get().max(now.fma));
+        now
     }
 
     /// Lane FMAs a core makes per second.
@@ -523,12 +560,14 @@ fn row(
     // beside it the same pass without the empty-space skip and the probes (every sample
     // of the plain march read, in order) and the ray-traced reference, in turn.
     let cam: &Camera = &p.camera;
+    let mut rates_per_round = vec![];
     let (mut own, mut beside) = (CpuRuns::new(true), CpuRuns::new(true));
     let mut fs = own.on(&frame);
     // The bound's read rate, clock and FMA rate, in the same rounds (their own time is
-    // not used).
+    // not used): the best seen for the bound, and each round's for a ratio of the pass
+    // to the bound that round's rates give.
     fs.push(Box::new(|| {
-        rates.measure(2);
+        rates_per_round.push(rates.measure(2));
         Ok(())
     }));
     if let Some(control) = control {
@@ -542,6 +581,8 @@ fn row(
         plain_vis,
         ..
     } = own;
+    // The first measurement was the warm-up's.
+    rates_per_round.remove(0);
     let [cpu_ssro, cpu_plain, reference_ms] = [0, 1, 2].map(|i| stat(t[i].clone()));
     // Each of the frame's times over the control's in the same round (none without one).
     let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[i], c));
@@ -616,6 +657,8 @@ fn row(
         reference_over_cpu_ssro_per_round: round_ratios(&t[2], &t[0]),
         cpu_ns_per_tested_sample: cpu_ssro.median * 1e6 / stats.tested.max(1) as f64,
         cpu_ssro_ms: cpu_ssro,
+        cpu_ssro_ms_per_round: t[0].clone(),
+        rates_per_round,
         cpu_plain_march_ms: cpu_plain,
         gpu_ssro_ms: gpu_ssro,
         gpu_ssro_no_sparse_ms: gpu_no_sparse,
@@ -993,18 +1036,49 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let fma_rate = rates.fma();
     let lane_fmas = fma_rate.max(lanes as f64 * ghz * 1e9);
     let fma_per_lane_cycle = lane_fmas / (lanes as f64 * ghz * 1e9);
-    let compute_rate = cores as f64 * lane_fmas * 2.0 / ops_per_sample; // samples/s
+    // Samples a second on every core at `fma` lane FMAs a core a second, taken as at
+    // least one a lane a cycle at `ghz`.
+    let compute_rate_at = |fma: f64, ghz: f64| {
+        cores as f64 * fma.max(lanes as f64 * ghz * 1e9) * 2.0 / ops_per_sample
+    };
+    let compute_rate = compute_rate_at(fma_rate, ghz);
     let read_rate = rates.reads();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`
-    // samples and makes `reads` reads.
-    let bound = |r: &Row, tested: f64, reads: f64| {
+    // samples and makes `reads` reads, at the given sample and read rates.
+    let bound_at = |r: &Row, tested: f64, reads: f64, compute_rate: f64, read_rate: f64| {
         let stream = (4 + 12 + 1) as f64 * (r.width * r.height) as f64 / (bw * 1e9);
         (tested / compute_rate).max(reads / read_rate).max(stream) * 1e3
     };
+    let bound =
+        |r: &Row, tested: f64, reads: f64| bound_at(r, tested, reads, compute_rate, read_rate);
     // The plain march: every sample tested is one read.
     let bound_ms_of = |r: &Row| bound(r, samples_of(r), samples_of(r));
+    // The pass's time in each round over the bound that the rates measured in the same
+    // round give (each round's own clock, FMA and read rates; the stream as measured at
+    // the end). A burst of load slows the rates' measurement and the pass alike, so
+    // this ratio moves less with load than the strict one, which sets the pass's median
+    // against the best rates of the whole run; by the same token it can flatter the
+    // pass, so the verdict stays with the strict one.
+    let per_round_bound_ratio_of = |r: &Row| {
+        stat(
+            r.cpu_ssro_ms_per_round
+                .iter()
+                .zip(&r.rates_per_round)
+                .map(|(ms, x)| {
+                    let b = bound_at(
+                        r,
+                        samples_of(r),
+                        samples_of(r),
+                        compute_rate_at(x.fma, x.ghz),
+                        x.reads,
+                    );
+                    ms / b
+                })
+                .collect(),
+        )
+    };
     // What the pass with its skip reads: its depth texels (each tested at the
     // per-sample cost) and its tile minima, one read each.
     let own_bound_ms_of = |r: &Row| {
@@ -1023,33 +1097,35 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | the same per round (min-max) | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     for r in &rows {
         let bound_ms = bound_ms_of(r);
         let scattered_ms = samples_of(r) / scattered_rate * 1e3;
         let own_ms = own_bound_ms_of(r);
+        let per_round = per_round_bound_ratio_of(r);
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {} | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
             cell(&r.reference_over_cpu_ssro_per_round, "x"),
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, scattered_ms,
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, cell(&per_round, "x"), scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
         let mut j = serde_json::to_value(r)?;
         j["bound_ms"] = json!(bound_ms);
         j["ratio_to_bound"] = json!(r.cpu_ssro_ms.median / bound_ms);
+        j["ratio_to_bound_per_round"] = json!(per_round);
         j["scattered_reads_ms"] = json!(scattered_ms);
         j["own_reads_bound_ms"] = json!(own_ms);
         j["ratio_to_own_reads_bound"] = json!(r.cpu_ssro_ms.median / own_ms);
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"The same per round\" after \"CPU / bound\": in each timed round, the pass's time over the bound from the rates measured in that round (its own clock, FMAs and cached reads), a ratio that a burst of load moves less but that a slowed rate can flatter; the targets are judged on the strict ratio. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         fma_rate / 1e9,
         read_rate / 1e6,
@@ -1098,7 +1174,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|\n");
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | CPU / bound per round (not judged) | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
@@ -1137,11 +1213,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
-            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {ssro_text} | {frame_text} |\n",
+            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {} | {ssro_text} | {frame_text} |\n",
             r.case,
             r.speedup_vs_reference,
             met(reference_ok),
             met(bound_ok),
+            cell(&per_round_bound_ratio_of(r), "x"),
         );
         j["targets"] = json!({
             "reference_ratio_at_least_20x": reference_ok,
@@ -1363,4 +1440,40 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     out.write("bench.md", |p| Ok(std::fs::write(p, &table)?))?;
     eprintln!("wrote {}", args.out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::RefCell;
+
+    #[test]
+    fn interleaved_rounds_alternate_their_order_and_keep_each_series_apart() {
+        let log = RefCell::new(vec![]);
+        let mut fs: Vec<Timed<'_>> = (0..3)
+            .map(|k| {
+                let log = &log;
+                Box::new(move || {
+                    log.borrow_mut().push(k);
+                    // The third takes longest, so its series is told from the others'.
+                    std::thread::sleep(std::time::Duration::from_millis(if k == 2 {
+                        20
+                    } else {
+                        1
+                    }));
+                    Ok(())
+                }) as Timed<'_>
+            })
+            .collect();
+        let t = interleaved_times(4, &mut fs).unwrap();
+        drop(fs);
+        // The warm-up in order, then rounds in order and reversed by turns.
+        assert_eq!(
+            log.into_inner(),
+            [0, 1, 2, 0, 1, 2, 2, 1, 0, 0, 1, 2, 2, 1, 0]
+        );
+        assert!(t.iter().all(|s| s.len() == 4), "{t:?}");
+        assert!(t[2].iter().all(|&ms| ms >= 20.0), "{t:?}");
+        assert!(t[0].iter().all(|&ms| ms < 20.0), "{t:?}");
+    }
 }

@@ -157,6 +157,21 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         .as_f64()
         .unwrap_or(f64::NAN);
     assert!(per_round.is_finite() && per_round > 0.0, "{case}");
+    // So is the pass's time over the bound from each round's own rates: one ratio, and
+    // one measurement of the rates, for each timed round of the pass.
+    let rounds = case["cpu_ssro_ms"]["n"].as_u64().unwrap();
+    assert_eq!(case["ratio_to_bound_per_round"]["n"].as_u64(), Some(rounds));
+    assert_eq!(
+        case["rates_per_round"].as_array().map(Vec::len),
+        Some(rounds as usize)
+    );
+    let bound_per_round = case["ratio_to_bound_per_round"]["median"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!(
+        bound_per_round.is_finite() && bound_per_round > 0.0,
+        "{case}"
+    );
     // The bound's FMA rate was measured, and it counts at least one FMA a lane a cycle.
     let bound = &json["bound"];
     assert!(
