@@ -565,11 +565,15 @@ fn row(
     let mut fs = own.on(&frame);
     // The bound's read rate, clock and FMA rate, in the same rounds (their own time is
     // not used): the best seen for the bound, and each round's for a ratio of the pass
-    // to the bound that round's rates give.
-    fs.push(Box::new(|| {
-        rates_per_round.push(rates.measure(2));
-        Ok(())
-    }));
+    // to the bound that round's rates give. Right after the pass, so that they run next
+    // to it in rounds of either order.
+    fs.insert(
+        1,
+        Box::new(|| {
+            rates_per_round.push(rates.measure(2));
+            Ok(())
+        }),
+    );
     if let Some(control) = control {
         fs.extend(beside.on(control));
     }
@@ -583,9 +587,12 @@ fn row(
     } = own;
     // The first measurement was the warm-up's.
     rates_per_round.remove(0);
-    let [cpu_ssro, cpu_plain, reference_ms] = [0, 1, 2].map(|i| stat(t[i].clone()));
+    // Where the pass, plain march and reference are in `t`; the control's follow them
+    // (the rates' times are not used).
+    const OWN: [usize; 3] = [0, 2, 3];
+    let [cpu_ssro, cpu_plain, reference_ms] = OWN.map(|i| stat(t[i].clone()));
     // Each of the frame's times over the control's in the same round (none without one).
-    let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[i], c));
+    let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[OWN[i]], c));
     // Nothing gets faster by changing results: the timed output is the specification's.
     let spec = ssro_conformance::run::spec(g, k);
     if vis != spec || plain_vis != spec {
@@ -654,10 +661,10 @@ fn row(
         step_px: p.params.step_px,
         radius: p.params.radius,
         speedup_vs_reference: reference_ms.median / cpu_ssro.median,
-        reference_over_cpu_ssro_per_round: round_ratios(&t[2], &t[0]),
+        reference_over_cpu_ssro_per_round: round_ratios(&t[OWN[2]], &t[OWN[0]]),
         cpu_ns_per_tested_sample: cpu_ssro.median * 1e6 / stats.tested.max(1) as f64,
         cpu_ssro_ms: cpu_ssro,
-        cpu_ssro_ms_per_round: t[0].clone(),
+        cpu_ssro_ms_per_round: t[OWN[0]].clone(),
         rates_per_round,
         cpu_plain_march_ms: cpu_plain,
         gpu_ssro_ms: gpu_ssro,
@@ -1125,7 +1132,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"The same per round\" after \"CPU / bound\": in each timed round, the pass's time over the bound from the rates measured in that round (its own clock, FMAs and cached reads), a ratio that a burst of load moves less but that a slowed rate can flatter; the targets are judged on the strict ratio. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"The same per round\" after \"CPU / bound\": in each timed round, the pass's time over the bound from the rates measured in that round (its own clock, FMAs and cached reads), measured right beside it: a ratio that a burst of load moves less but that a slowed rate can flatter (a round below 1x measured its rates in a slower moment than its pass); the targets are judged on the strict ratio. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         fma_rate / 1e9,
         read_rate / 1e6,
