@@ -1068,6 +1068,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // this ratio moves less with load than the strict one, which sets the pass's median
     // against the best rates of the whole run; by the same token it can flatter the
     // pass, so the verdict stays with the strict one.
+    // How much of the best cached-read rate the machine gave in the rounds of `r`'s
+    // pass: a gauge of the load those rounds ran under. On the EPYC VM a busy sibling
+    // thread halved it (and the FMA rate) while the clock chain, one dependent multiply
+    // after another, ran at full speed.
+    let read_rate_over_best_of = |r: &Row| {
+        stat(
+            r.rates_per_round
+                .iter()
+                .map(|x| x.reads / read_rate)
+                .collect(),
+        )
+    };
     let per_round_bound_ratio_of = |r: &Row| {
         stat(
             r.cpu_ssro_ms_per_round
@@ -1181,7 +1193,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | CPU / bound per round (not judged) | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|\n");
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass).\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | CPU / bound per round (not judged) | cached reads in those rounds / the run's best | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
@@ -1220,13 +1232,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
-            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {} | {ssro_text} | {frame_text} |\n",
+            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {} | {} | {ssro_text} | {frame_text} |\n",
             r.case,
             r.speedup_vs_reference,
             met(reference_ok),
             met(bound_ok),
             cell(&per_round_bound_ratio_of(r), "x"),
+            cell(&read_rate_over_best_of(r), "x"),
         );
+        j["read_rate_per_round_over_best"] = json!(read_rate_over_best_of(r));
         j["targets"] = json!({
             "reference_ratio_at_least_20x": reference_ok,
             "within_2x_of_bound": bound_ok,

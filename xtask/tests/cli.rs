@@ -172,6 +172,10 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         bound_per_round.is_finite() && bound_per_round > 0.0,
         "{case}"
     );
+    // The rounds' read rates over the run's best, which counts them: in (0, 1].
+    let load = &case["read_rate_per_round_over_best"];
+    let (lo, hi) = (load["min"].as_f64().unwrap(), load["max"].as_f64().unwrap());
+    assert!(lo > 0.0 && hi <= 1.0, "{load}");
     // The bound's FMA rate was measured, and it counts at least one FMA a lane a cycle.
     let bound = &json["bound"];
     assert!(
