@@ -1069,9 +1069,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     // against the best rates of the whole run; by the same token it can flatter the
     // pass, so the verdict stays with the strict one.
     // How much of the best cached-read rate the machine gave in the rounds of `r`'s
-    // pass: a gauge of the load those rounds ran under. On the EPYC VM a busy sibling
-    // thread halved it (and the FMA rate) while the clock chain, one dependent multiply
-    // after another, ran at full speed.
+    // pass: a gauge of the load those rounds ran under. In one run on the EPYC VM it
+    // was halved through the cathedral's rounds, and so was the FMA rate, while the
+    // clock chain (one dependent multiply after another) ran at full speed: by my reading
+    // a busy sibling hyperthread on the host, which shares a core's units, not its clock.
     let read_rate_over_best_of = |r: &Row| {
         stat(
             r.rates_per_round
