@@ -1043,59 +1043,28 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let fma_rate = rates.fma();
     let lane_fmas = fma_rate.max(lanes as f64 * ghz * 1e9);
     let fma_per_lane_cycle = lane_fmas / (lanes as f64 * ghz * 1e9);
-    // Samples a second on every core at `fma` lane FMAs a core a second, taken as at
-    // least one a lane a cycle at `ghz`.
-    let compute_rate_at = |fma: f64, ghz: f64| {
-        cores as f64 * fma.max(lanes as f64 * ghz * 1e9) * 2.0 / ops_per_sample
-    };
-    let compute_rate = compute_rate_at(fma_rate, ghz);
+    let compute_rate = cores as f64 * lane_fmas * 2.0 / ops_per_sample; // samples/s
     let read_rate = rates.reads();
     let scattered_rate = march_read_rate(1024, 15);
     let samples_of = |r: &Row| r.tested_per_pixel * (r.width * r.height) as f64;
     // max(compute, reads, stream) in ms for a frame of `r`'s size that tests `tested`
-    // samples and makes `reads` reads, at the given sample and read rates.
-    let bound_at = |r: &Row, tested: f64, reads: f64, compute_rate: f64, read_rate: f64| {
+    // samples and makes `reads` reads.
+    let bound = |r: &Row, tested: f64, reads: f64| {
         let stream = (4 + 12 + 1) as f64 * (r.width * r.height) as f64 / (bw * 1e9);
         (tested / compute_rate).max(reads / read_rate).max(stream) * 1e3
     };
-    let bound =
-        |r: &Row, tested: f64, reads: f64| bound_at(r, tested, reads, compute_rate, read_rate);
     // The plain march: every sample tested is one read.
     let bound_ms_of = |r: &Row| bound(r, samples_of(r), samples_of(r));
-    // The pass's time in each round over the bound that the rates measured in the same
-    // round give (each round's own clock, FMA and read rates; the stream as measured at
-    // the end). A burst of load slows the rates' measurement and the pass alike, so
-    // this ratio moves less with load than the strict one, which sets the pass's median
-    // against the best rates of the whole run; by the same token it can flatter the
-    // pass, so the verdict stays with the strict one.
     // How much of the best cached-read rate the machine gave in the rounds of `r`'s
-    // pass: a gauge of the load those rounds ran under. In one run on the EPYC VM it
-    // was halved through the cathedral's rounds, and so was the FMA rate, while the
-    // clock chain (one dependent multiply after another) ran at full speed: by my reading
-    // a busy sibling hyperthread on the host, which shares a core's units, not its clock.
+    // pass: a gauge of the load those rounds ran under. In two runs on the EPYC VM it
+    // was halved through some rounds, and so was the FMA rate, while the clock chain
+    // (one dependent multiply after another) ran at full speed: by my reading a busy
+    // sibling hyperthread on the host, which shares a core's units, not its clock.
     let read_rate_over_best_of = |r: &Row| {
         stat(
             r.rates_per_round
                 .iter()
                 .map(|x| x.reads / read_rate)
-                .collect(),
-        )
-    };
-    let per_round_bound_ratio_of = |r: &Row| {
-        stat(
-            r.cpu_ssro_ms_per_round
-                .iter()
-                .zip(&r.rates_per_round)
-                .map(|(ms, x)| {
-                    let b = bound_at(
-                        r,
-                        samples_of(r),
-                        samples_of(r),
-                        compute_rate_at(x.fma, x.ghz),
-                        x.reads,
-                    );
-                    ms / b
-                })
                 .collect(),
         )
     };
@@ -1117,35 +1086,37 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | the same per round (min-max) | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | fastest round / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     for r in &rows {
         let bound_ms = bound_ms_of(r);
         let scattered_ms = samples_of(r) / scattered_rate * 1e3;
         let own_ms = own_bound_ms_of(r);
-        let per_round = per_round_bound_ratio_of(r);
+        // The pass's fastest round against the same bound: the run's best against the
+        // run's best rates, where the strict ratio sets the pass's median against them.
+        let fastest = r.cpu_ssro_ms.min / bound_ms;
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {} | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
             cell(&r.reference_over_cpu_ssro_per_round, "x"),
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, cell(&per_round, "x"), scattered_ms,
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, fastest, scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
         let mut j = serde_json::to_value(r)?;
         j["bound_ms"] = json!(bound_ms);
         j["ratio_to_bound"] = json!(r.cpu_ssro_ms.median / bound_ms);
-        j["ratio_to_bound_per_round"] = json!(per_round);
+        j["ratio_to_bound_fastest_round"] = json!(fastest);
         j["scattered_reads_ms"] = json!(scattered_ms);
         j["own_reads_bound_ms"] = json!(own_ms);
         j["ratio_to_own_reads_bound"] = json!(r.cpu_ssro_ms.median / own_ms);
         rows_json.push(j);
     }
     table += &format!(
-        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"The same per round\" after \"CPU / bound\": in each timed round, the pass's time over the bound from the rates measured in that round (its own clock, FMAs and cached reads), measured right beside it: a ratio that a burst of load moves less but that a slowed rate can flatter (a round below 1x measured its rates in a slower moment than its pass); the targets are judged on the strict ratio. \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
+        "\nBound = max(compute, reads, stream). Compute: {ops_per_sample:.0} operations per tested sample on {cores} cores x {lanes} f32 lanes x {fma_per_lane_cycle:.2} FMAs (2 operations each) per lane per cycle x {ghz:.2} GHz = {:.0} M samples/s. The clock is the faster of the nominal one and the best all-core clock measured in the run, at the end and in every timed round of the CPU pass, by a chain of dependent multiplies; the FMAs per lane per cycle are the more of 1 and those measured by independent chains of them on every core, at the end and in every timed round of the CPU pass ({:.1} G lane FMAs/s a core at best). Reads: texels along march-like lines in a float image that stays in cache (2048x16), measured on all cores, the best of 15 runs at the end and of 2 in every timed round of the CPU pass: {:.0} M reads/s. Stream: the frame's depth, normals and output (17 bytes per pixel) at the measured {bw:.1} GB/s. The bound counts every sample the plain march tests; the CPU pass skips runs of samples that min-depth tiles prove cannot block, and first tests, for each block of pixels, the samples a step past those at which its neighbours found their blockers (same results bit for bit), so it reads fewer; \"CPU plain march\" is the same pass with the skip and the probes off. \"CPU / bound\" sets the pass's median against the run's best rates; \"fastest round / bound\" its fastest round, the run's best against the run's best (the targets are judged on the median). \"Scattered reads\": the plain march's samples at the rate of reads along the same lines in a 2048x1024 image ({:.0} M reads/s), where nearly every read goes to a line not in cache; the pass marches blocks of {} neighbouring pixels in lockstep, whose reads lie near each other. \"Pass reads/px\": what the pass with its skip and probes actually read, counted in an untimed run of the same pass (depth texels, the one-step read-ahead and the probes included, and tile minima of its empty-space tests); \"bound of its reads\" is the same bound for those reads alone, a bound on any pass that reads no less. CPU pass built for {}; a step's depths read {} (`CpuSsro::depth_reads`, as chosen for this CPU).\n",
         compute_rate / 1e6,
         fma_rate / 1e9,
         read_rate / 1e6,
@@ -1194,7 +1165,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass).\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | CPU / bound per round (not judged) | cached reads in those rounds / the run's best | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|\n");
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass).\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | fastest round / bound (not judged) | cached reads in those rounds / the run's best | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
@@ -1233,12 +1204,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
-            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {} | {} | {ssro_text} | {frame_text} |\n",
+            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {:.2}x | {} | {ssro_text} | {frame_text} |\n",
             r.case,
             r.speedup_vs_reference,
             met(reference_ok),
             met(bound_ok),
-            cell(&per_round_bound_ratio_of(r), "x"),
+            r.cpu_ssro_ms.min / j["bound_ms"].as_f64().unwrap_or(f64::NAN),
             cell(&read_rate_over_best_of(r), "x"),
         );
         j["read_rate_per_round_over_best"] = json!(read_rate_over_best_of(r));

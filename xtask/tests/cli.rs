@@ -157,21 +157,18 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         .as_f64()
         .unwrap_or(f64::NAN);
     assert!(per_round.is_finite() && per_round > 0.0, "{case}");
-    // So is the pass's time over the bound from each round's own rates: one ratio, and
-    // one measurement of the rates, for each timed round of the pass.
+    // One measurement of the bound's rates for each timed round of the pass, and its
+    // fastest round over the bound, which the median's ratio cannot undercut.
     let rounds = case["cpu_ssro_ms"]["n"].as_u64().unwrap();
-    assert_eq!(case["ratio_to_bound_per_round"]["n"].as_u64(), Some(rounds));
     assert_eq!(
         case["rates_per_round"].as_array().map(Vec::len),
         Some(rounds as usize)
     );
-    let bound_per_round = case["ratio_to_bound_per_round"]["median"]
+    let fastest = case["ratio_to_bound_fastest_round"]
         .as_f64()
         .unwrap_or(f64::NAN);
-    assert!(
-        bound_per_round.is_finite() && bound_per_round > 0.0,
-        "{case}"
-    );
+    let strict = case["ratio_to_bound"].as_f64().unwrap();
+    assert!(fastest > 0.0 && fastest <= strict, "{case}");
     // The rounds' read rates over the run's best, which counts them: in (0, 1].
     let load = &case["read_rate_per_round_over_best"];
     let (lo, hi) = (load["min"].as_f64().unwrap(), load["max"].as_f64().unwrap());
