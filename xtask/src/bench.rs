@@ -1165,9 +1165,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass).\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | fastest round / bound (not judged) | cached reads in those rounds / the run's best | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|\n");
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass). \"Reference / bound\": the reference's median over the bound, the most the first ratio can be for a pass that runs at the bound; \"of the pass's reads\": over the bound of the reads this pass makes, for a pass that reads no more and runs at its bound.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | fastest round / bound (not judged) | cached reads in those rounds / the run's best | reference / bound | reference / bound of the pass's reads | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
+        // The most the first target's ratio could be for a pass at the bound, and for one
+        // at the bound of the reads this pass makes.
+        let bound_of = |k: &str| j[k].as_f64().unwrap_or(f64::NAN);
+        let reference_over_bound = r.reference_ms.median / bound_of("bound_ms");
+        let reference_over_own_bound = r.reference_ms.median / bound_of("own_reads_bound_ms");
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
         let (reference_ok, bound_ok) = (
             r.speedup_vs_reference >= REFERENCE_RATIO,
@@ -1204,14 +1209,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );
         table += &format!(
-            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {:.2}x | {} | {ssro_text} | {frame_text} |\n",
+            "| {} | {:.2}x: {} | {to_bound:.2}x: {} | {:.2}x | {} | {:.1}x | {:.1}x | {ssro_text} | {frame_text} |\n",
             r.case,
             r.speedup_vs_reference,
             met(reference_ok),
             met(bound_ok),
             r.cpu_ssro_ms.min / j["bound_ms"].as_f64().unwrap_or(f64::NAN),
             cell(&read_rate_over_best_of(r), "x"),
+            reference_over_bound,
+            reference_over_own_bound,
         );
+        j["reference_over_bound"] = json!(reference_over_bound);
+        j["reference_over_own_reads_bound"] = json!(reference_over_own_bound);
         j["read_rate_per_round_over_best"] = json!(read_rate_over_best_of(r));
         j["targets"] = json!({
             "reference_ratio_at_least_20x": reference_ok,

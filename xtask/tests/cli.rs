@@ -169,6 +169,15 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         .unwrap_or(f64::NAN);
     let strict = case["ratio_to_bound"].as_f64().unwrap();
     assert!(fastest > 0.0 && fastest <= strict, "{case}");
+    // A pass at the bound of its own reads is no slower than one that makes them, so the
+    // reference's ratio to that bound is at least its ratio to the pass: a bound that
+    // the pass beats is no bound.
+    let speedup = case["speedup_vs_reference"].as_f64().unwrap();
+    let at_own_bound = case["reference_over_own_reads_bound"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    assert!(at_own_bound >= speedup, "{case}");
+    assert!(case["reference_over_bound"].as_f64().unwrap() > 0.0);
     // The rounds' read rates over the run's best, which counts them: in (0, 1].
     let load = &case["read_rate_per_round_over_best"];
     let (lo, hi) = (load["min"].as_f64().unwrap(), load["max"].as_f64().unwrap());
