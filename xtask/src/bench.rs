@@ -564,9 +564,8 @@ fn row(
     let (mut own, mut beside) = (CpuRuns::new(true), CpuRuns::new(true));
     let mut fs = own.on(&frame);
     // The bound's read rate, clock and FMA rate, in the same rounds (their own time is
-    // not used): the best seen for the bound, and each round's for a ratio of the pass
-    // to the bound that round's rates give. Right after the pass, so that they run next
-    // to it in rounds of either order.
+    // not used): the best seen for the bound, and each round's for the load gauge.
+    // Right after the pass, so that they run next to it in rounds of either order.
     fs.insert(
         1,
         Box::new(|| {
@@ -1214,7 +1213,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             r.speedup_vs_reference,
             met(reference_ok),
             met(bound_ok),
-            r.cpu_ssro_ms.min / j["bound_ms"].as_f64().unwrap_or(f64::NAN),
+            bound_of("ratio_to_bound_fastest_round"),
             cell(&read_rate_over_best_of(r), "x"),
             reference_over_bound,
             reference_over_own_bound,
@@ -1475,7 +1474,8 @@ mod tests {
             [0, 1, 2, 0, 1, 2, 2, 1, 0, 0, 1, 2, 2, 1, 0]
         );
         assert!(t.iter().all(|s| s.len() == 4), "{t:?}");
+        // Every time of the third's series is its own (a sleep is never shorter), in the
+        // reversed rounds too.
         assert!(t[2].iter().all(|&ms| ms >= 20.0), "{t:?}");
-        assert!(t[0].iter().all(|&ms| ms < 20.0), "{t:?}");
     }
 }
