@@ -87,36 +87,42 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 }
 
 /// Runs each of `fs` once to warm up, then `reps` rounds in which each runs once in
-/// turn, timing each with the wall clock: a burst of load on a shared machine then falls
-/// on all of them alike, and their ratios stay honest. `t[k][r]` is `fs[k]`'s time in
-/// round `r`, in ms, for ratios taken within a round.
-///
-/// Odd rounds run `fs` in reverse ([`round_order`]), so that none of them always follows
-/// the same one (and finds its caches as that one left them).
+/// turn ([`rounds`]), timing each with the wall clock: a burst of load on a shared
+/// machine then falls on all of them alike, and their ratios stay honest. `t[k][r]` is
+/// `fs[k]`'s time in round `r`, in ms, for ratios taken within a round.
 fn interleaved_times(reps: usize, fs: &mut [Timed<'_>]) -> Result<Vec<Vec<f64>>> {
-    for f in fs.iter_mut() {
-        f()?;
+    rounds(reps, fs.len(), |k| {
+        let s = Instant::now();
+        fs[k]()?;
+        Ok(s.elapsed().as_secs_f64() * 1e3)
+    })
+}
+
+/// Runs `run(k)` for each of `n` things once to warm up, then `reps` rounds of them in
+/// turn, and returns the times it reports: `t[k][r]` for thing `k` in round `r`. Odd
+/// rounds run them in reverse, so that none always follows the same one (and finds its
+/// caches as that one left them): in the GPU sweeps, where the point always ran before
+/// the control, the control against itself once gave 0.91x on lavapipe.
+fn rounds(
+    reps: usize,
+    n: usize,
+    mut run: impl FnMut(usize) -> Result<f64>,
+) -> Result<Vec<Vec<f64>>> {
+    for k in 0..n {
+        run(k)?;
     }
-    let mut t = vec![Vec::with_capacity(reps); fs.len()];
+    let mut t = vec![Vec::with_capacity(reps); n];
     for round in 0..reps.max(1) {
-        for k in round_order(round, fs.len()) {
-            let s = Instant::now();
-            fs[k]()?;
-            t[k].push(s.elapsed().as_secs_f64() * 1e3);
+        for j in 0..n {
+            let k = if round.is_multiple_of(2) {
+                j
+            } else {
+                n - 1 - j
+            };
+            t[k].push(run(k)?);
         }
     }
     Ok(t)
-}
-
-/// The order in which round `round` (from 0) runs `n` timed things: as given in even
-/// rounds, reversed in odd ones. In the GPU sweeps, where the point always ran before the
-/// control, the control against itself once gave 0.91x on lavapipe.
-fn round_order(round: usize, n: usize) -> Vec<usize> {
-    if round.is_multiple_of(2) {
-        (0..n).collect()
-    } else {
-        (0..n).rev().collect()
-    }
 }
 
 /// One thing [`interleaved_times`] times: a call is one run.
@@ -333,18 +339,12 @@ impl Gpu {
         if let Some((f, ck)) = &control {
             timed.push((&self.pass, f, ck));
         }
-        // The GPU's own time (timestamps, else the fenced wall time); round 0 warms up,
-        // and the timed rounds alternate their order as the CPU's do.
-        let mut t = vec![Vec::with_capacity(reps); timed.len()];
-        for &(pass, f, c) in &timed {
-            once(pass, f, c)?;
-        }
-        for round in 0..reps.max(1) {
-            for k in round_order(round, timed.len()) {
-                let (pass, f, c) = timed[k];
-                t[k].push(once(pass, f, c)?);
-            }
-        }
+        // The GPU's own time (timestamps, else the fenced wall time), in rounds as the
+        // CPU's are.
+        let t = rounds(reps, timed.len(), |k| {
+            let (pass, f, c) = timed[k];
+            once(pass, f, c)
+        })?;
         let vis = ssro_gpu::ssro_on_gbuffer(ctx, &self.pass, g, c)?;
         if beside && ssro_gpu::ssro_on_gbuffer(ctx, &self.no_sparse, g, c)? != vis {
             bail!("the GPU pass's visibility changes without its sparse samples");
@@ -411,7 +411,9 @@ struct Row {
     step_px: f32,
     radius: f32,
     cpu_ssro_ms: Stat,
-    /// The CPU pass's time in each round, and the bound's rates measured in that round.
+    /// The CPU pass's time in each round, and the bound's rates measured right after it
+    /// in that round: the raw figures beside the load gauge, for seeing how the pass's
+    /// time followed the machine's rates.
     cpu_ssro_ms_per_round: Vec<f64>,
     rates_per_round: Vec<Rates>,
     cpu_plain_march_ms: Stat,
@@ -486,8 +488,9 @@ fn prepare(c: &Case, w: u32, h: u32) -> Result<Frame> {
 /// clock ([`measured_ghz`]) and FMA rate ([`measured_fma_rate`]) seen so far in the run.
 /// Each timed round of the CPU pass measures all three again beside the pass, so that the
 /// bound rests on the fastest the machine was seen to read and to run, not on one moment
-/// of a shared machine: a slow moment would raise the bound and flatter the pass. (On the EPYC VM the clock seen at
-/// the end of one run was 2.45 GHz, and 2.86 in another a few minutes before.)
+/// of a shared machine: a slow moment would raise the bound and flatter the pass. (On
+/// the EPYC VM the clock seen at the end of one run was 2.45 GHz, and 2.86 in another a
+/// few minutes before.)
 #[derive(Default)]
 struct BestRates {
     reads: std::cell::Cell<f64>,
@@ -573,6 +576,8 @@ fn row(
             Ok(())
         }),
     );
+    // The control's pass, plain march and reference follow the frame's.
+    let control_at = fs.len();
     if let Some(control) = control {
         fs.extend(beside.on(control));
     }
@@ -586,12 +591,12 @@ fn row(
     } = own;
     // The first measurement was the warm-up's.
     rates_per_round.remove(0);
-    // Where the pass, plain march and reference are in `t`; the control's follow them
-    // (the rates' times are not used).
+    // Where the pass, plain march and reference are in `t`, about the rates' measurement
+    // (whose times are not used).
     const OWN: [usize; 3] = [0, 2, 3];
     let [cpu_ssro, cpu_plain, reference_ms] = OWN.map(|i| stat(t[i].clone()));
     // Each of the frame's times over the control's in the same round (none without one).
-    let over_control = |i: usize| t.get(4 + i).map(|c| round_ratios(&t[OWN[i]], c));
+    let over_control = |i: usize| t.get(control_at + i).map(|c| round_ratios(&t[OWN[i]], c));
     // Nothing gets faster by changing results: the timed output is the specification's.
     let spec = ssro_conformance::run::spec(g, k);
     if vis != spec || plain_vis != spec {
@@ -1172,6 +1177,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let bound_of = |k: &str| j[k].as_f64().unwrap_or(f64::NAN);
         let reference_over_bound = r.reference_ms.median / bound_of("bound_ms");
         let reference_over_own_bound = r.reference_ms.median / bound_of("own_reads_bound_ms");
+        let load = read_rate_over_best_of(r);
         let to_bound = j["ratio_to_bound"].as_f64().unwrap_or(f64::NAN);
         let (reference_ok, bound_ok) = (
             r.speedup_vs_reference >= REFERENCE_RATIO,
@@ -1214,13 +1220,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             met(reference_ok),
             met(bound_ok),
             bound_of("ratio_to_bound_fastest_round"),
-            cell(&read_rate_over_best_of(r), "x"),
+            cell(&load, "x"),
             reference_over_bound,
             reference_over_own_bound,
         );
         j["reference_over_bound"] = json!(reference_over_bound);
         j["reference_over_own_reads_bound"] = json!(reference_over_own_bound);
-        j["read_rate_per_round_over_best"] = json!(read_rate_over_best_of(r));
+        j["read_rate_per_round_over_best"] = json!(load);
         j["targets"] = json!({
             "reference_ratio_at_least_20x": reference_ok,
             "within_2x_of_bound": bound_ok,
