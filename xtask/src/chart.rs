@@ -92,18 +92,89 @@ fn line(
     }
 }
 
-fn fmt_tick(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 1000.0 {
-        format!("{:.0}k", v / 1000.0)
-    } else if v.abs() >= 10.0 {
-        format!("{v:.0}")
-    } else if v.abs() >= 1.0 {
-        format!("{v:.1}")
-    } else {
-        format!("{v:.2}")
+/// Round values for ticks over `[a, b]` (values, not their logarithms): on a linear axis
+/// multiples of 1, 2, 2.5 or 5 times a power of ten, about five of them; on a log axis
+/// the powers of ten, or 1-2-5 or 1-1.5-2-3-5-7 in each decade where the range spans
+/// too few, and the linear ticks where even those are fewer than three.
+fn ticks(a: f64, b: f64, log: bool) -> Vec<f64> {
+    let (a, b) = (a.min(b), a.max(b));
+    if !(a.is_finite() && b.is_finite()) || b <= a {
+        return vec![a];
     }
+    if log && a > 0.0 {
+        for mantissas in [
+            &[1.0][..],
+            &[1.0, 2.0, 5.0],
+            &[1.0, 1.5, 2.0, 3.0, 5.0, 7.0],
+        ] {
+            let v: Vec<f64> = (a.log10().floor() as i32..=b.log10().ceil() as i32)
+                .flat_map(|e| mantissas.iter().map(move |m| m * 10f64.powi(e)))
+                .filter(|&v| v >= a * (1.0 - 1e-9) && v <= b * (1.0 + 1e-9))
+                .collect();
+            if v.len() >= 3 {
+                return v;
+            }
+        }
+    }
+    let raw = (b - a) / 5.0;
+    let p = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * p)
+        .find(|&s| s >= raw)
+        .unwrap_or(10.0 * p);
+    let first = (a / step - 1e-9).ceil() as i64;
+    let last = (b / step + 1e-9).floor() as i64;
+    (first..=last).map(|k| k as f64 * step).collect()
+}
+
+/// A tick's label, with as many decimals as the ticks' smallest gap needs (`gap` 0 for
+/// a lone tick), thousands as `k` and millions as `M`.
+fn fmt_tick(v: f64, gap: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let (v, gap, unit) = if v.abs() >= 1e6 {
+        (v / 1e6, gap / 1e6, "M")
+    } else if v.abs() >= 1e3 {
+        (v / 1e3, gap / 1e3, "k")
+    } else {
+        (v, gap, "")
+    };
+    // Decimals enough to tell this tick from its neighbours and to show its own value
+    // to two significant digits below 1.
+    let by_gap = if gap > 0.0 {
+        (-(gap * 0.999).log10().floor()).max(0.0) as usize
+    } else {
+        0
+    };
+    let by_size = if v.abs() < 1.0 {
+        (1.0 - v.abs().log10().floor()) as usize
+    } else {
+        0
+    };
+    let d = by_gap.max(by_size);
+    if d > 4 {
+        return format!("{v:.2e}");
+    }
+    let s = format!("{v:.d$}");
+    // "1.50" -> "1.5", "2.0" -> "2": trailing zeros say nothing here.
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    format!("{s}{unit}")
+}
+
+/// The smallest gap between neighbouring ticks, 0 for fewer than two.
+fn min_gap(t: &[f64]) -> f64 {
+    if t.len() < 2 {
+        return 0.0;
+    }
+    t.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 impl Chart {
@@ -141,19 +212,16 @@ impl Chart {
         let (pw, ph) = ((W - L - R) as f64, (H - T - B) as f64);
         let sx = |x: f64| L as f64 + (map(x, self.log_x) - x0) / (x1 - x0) * pw;
         let sy = |y: f64| (H - B) as f64 - (map(y, self.log_y) - y0) / (y1 - y0) * ph;
-        // Grid and ticks: 6 per axis, at round values of the mapped range.
+        // Grid and ticks at round values within the drawn range.
         let grey = [225, 225, 225];
-        for k in 0..=5 {
-            let fx = x0 + (x1 - x0) * k as f64 / 5.0;
-            let fy = y0 + (y1 - y0) * k as f64 / 5.0;
-            let (vx, vy) = (
-                if self.log_x { 10f64.powf(fx) } else { fx },
-                if self.log_y { 10f64.powf(fy) } else { fy },
-            );
-            let (px, py) = (sx(vx), sy(vy));
+        let unmap = |v: f64, log: bool| if log { 10f64.powf(v) } else { v };
+        let xt = ticks(unmap(x0, self.log_x), unmap(x1, self.log_x), self.log_x);
+        let yt = ticks(unmap(y0, self.log_y), unmap(y1, self.log_y), self.log_y);
+        let (xg, yg) = (min_gap(&xt), min_gap(&yt));
+        for &vx in &xt {
+            let px = sx(vx);
             line(&mut img, (px, T as f64), (px, (H - B) as f64), grey, 1);
-            line(&mut img, (L as f64, py), ((W - R) as f64, py), grey, 1);
-            let label = fmt_tick(vx);
+            let label = fmt_tick(vx, xg);
             text(
                 &mut img,
                 px as i64 - label.len() as i64 * 4,
@@ -162,7 +230,11 @@ impl Chart {
                 [60, 60, 60],
                 1,
             );
-            let label = fmt_tick(vy);
+        }
+        for &vy in &yt {
+            let py = sy(vy);
+            line(&mut img, (L as f64, py), ((W - R) as f64, py), grey, 1);
+            let label = fmt_tick(vy, yg);
             text(
                 &mut img,
                 L as i64 - 8 - label.len() as i64 * 8,
@@ -225,13 +297,14 @@ impl Chart {
             let ry = |y: f64| (H - B) as f64 - (y - r0) / (r1 - r0) * ph;
             let xr = (W - R) as f64;
             line(&mut img, (xr, T as f64), (xr, (H - B) as f64), black, 2);
-            for k in 0..=5 {
-                let v = r0 + (r1 - r0) * k as f64 / 5.0;
+            let rt = ticks(r0, r1, false);
+            let rg = min_gap(&rt);
+            for &v in &rt {
                 text(
                     &mut img,
                     xr as i64 + 6,
                     ry(v) as i64 - 4,
-                    &fmt_tick(v),
+                    &fmt_tick(v, rg),
                     [60, 60, 60],
                     1,
                 );
@@ -296,5 +369,89 @@ impl Chart {
         let yl = format!("{}{}", self.y_label, if self.log_y { " (log)" } else { "" });
         text(&mut img, 8, (T - 18) as i64, &yl, black, 1);
         img
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Log ticks are 1, 1.5, 2, 3, 5 or 7 times a power of ten; linear ticks are
+    // multiples of one step of 1, 2, 2.5 or 5 times a power of ten.
+    fn round_ticks(t: &[f64]) -> bool {
+        let mantissa = |v: f64| v.abs() / 10f64.powf(v.abs().log10().floor());
+        let near = |m: f64, set: &[f64]| set.iter().any(|r| (m - r).abs() < 1e-6);
+        let log_set = [1.0, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0];
+        if t.iter().all(|&v| v > 0.0 && near(mantissa(v), &log_set)) {
+            return true;
+        }
+        let step = t[1] - t[0];
+        near(mantissa(step), &[1.0, 2.0, 2.5, 5.0, 10.0])
+            && t.iter()
+                .all(|&v| ((v / step) - (v / step).round()).abs() < 1e-6)
+            && t.windows(2)
+                .all(|w| ((w[1] - w[0]) - step).abs() < 1e-9 * step)
+    }
+
+    #[test]
+    fn ticks_are_round_values_inside_the_range_and_labelled_apart() {
+        // The ranges of the bench's charts: steps 1-16 px, 0.3-5.2 megapixels, 25-650 ms,
+        // 6.4k-2.6M triangles, ratios 0-2.2; and ranges within one decade.
+        let ranges = [
+            (0.87, 18.0, true),
+            (0.29, 6.0, true),
+            (25.0, 650.0, true),
+            (6.0e3, 2.6e6, true),
+            (30.0, 449.0, true),
+            (6.4, 3000.0, true),
+            (1.2, 1.9, true),
+            (0.0, 2.2, false),
+            (0.0, 7.0, false),
+            (-3.0, 41.0, false),
+            (0.0, 1.08e-9, false),
+        ];
+        for (a, b, log) in ranges {
+            let t = ticks(a, b, log);
+            assert!(
+                (3..=12).contains(&t.len()),
+                "{a}..{b} (log {log}): {} ticks {t:?}",
+                t.len()
+            );
+            assert!(t.windows(2).all(|w| w[0] < w[1]), "{t:?} not increasing");
+            for &v in &t {
+                assert!(v >= a - 1e-12 && v <= b + 1e-12, "{v} outside {a}..{b}");
+            }
+            assert!(round_ticks(&t), "{t:?} are not round values");
+            let g = min_gap(&t);
+            let labels: Vec<String> = t.iter().map(|&v| fmt_tick(v, g)).collect();
+            let mut seen = labels.clone();
+            seen.dedup();
+            assert_eq!(seen, labels, "labels repeat for {t:?}");
+            for (l, &v) in labels.iter().zip(&t) {
+                let parsed: f64 = if let Some(n) = l.strip_suffix('k') {
+                    n.parse::<f64>().unwrap() * 1e3
+                } else if let Some(n) = l.strip_suffix('M') {
+                    n.parse::<f64>().unwrap() * 1e6
+                } else {
+                    l.parse().unwrap()
+                };
+                assert!(
+                    (parsed - v).abs() <= 1e-9 * v.abs().max(1e-12),
+                    "label {l} of tick {v}"
+                );
+            }
+        }
+        // The old ticks, evenly spaced in the log range, were not round.
+        assert!(!round_ticks(&[0.87, 1.6, 2.9, 5.4, 10.0, 18.0]));
+    }
+
+    #[test]
+    fn a_lone_or_empty_range_gives_a_tick_and_no_panic() {
+        assert_eq!(ticks(2.0, 2.0, true), vec![2.0]);
+        assert_eq!(ticks(f64::NAN, 1.0, false).len(), 1);
+        assert_eq!(fmt_tick(1500.0, 500.0), "1.5k");
+        assert_eq!(fmt_tick(0.25, 0.25), "0.25");
+        assert_eq!(fmt_tick(2.0, 0.5), "2");
+        assert_eq!(fmt_tick(1e6, 9e5), "1M");
     }
 }
