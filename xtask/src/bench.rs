@@ -421,7 +421,13 @@ struct Row {
     /// The GPU pass without its sparse samples first, on the bench's cases.
     gpu_ssro_no_sparse_ms: Option<Stat>,
     cpu_frame_ms: Stat,
+    /// One GPU frame, submitted and waited for: its latency.
     gpu_frame_ms: Option<Stat>,
+    /// GPU frames submitted back to back with one wait after the last, ms a frame: the
+    /// throughput that frames per second are judged on.
+    gpu_frame_back_to_back_ms: Option<Stat>,
+    /// How many frames each of those timings ran.
+    gpu_frames_back_to_back: Option<u32>,
     reference_ms: Stat,
     bvh_build_ms: f64,
     surface_pixels: u64,
@@ -632,6 +638,7 @@ fn row(
         Stat::default()
     };
     let (mut gpu_ssro, mut gpu_no_sparse, mut gpu_frame, mut mismatch) = (None, None, None, None);
+    let mut gpu_frame_b2b: Option<(Stat, u32)> = None;
     let mut gpu_over_control = None;
     if let Some(gpu) = gpu {
         let times = gpu.ssro(g, k, reps, frames, control)?;
@@ -650,10 +657,21 @@ fn row(
         mismatch = Some(m.fraction);
         if frames {
             let r = ssro_gpu::Renderer::new(&gpu.ctx, &p.scene, &p.env)?;
-            gpu_frame = Some(measure(reps.min(5), || {
-                r.render_timed(&gpu.ctx, cam, k)?;
-                Ok(())
-            })?);
+            let n = reps.clamp(1, 5);
+            // One frame, submitted and waited for: its latency. After one to warm up.
+            r.render_timed(&gpu.ctx, cam, k)?;
+            let one = (0..n)
+                .map(|_| Ok(r.render_timed(&gpu.ctx, cam, k)?))
+                .collect::<Result<Vec<f64>>>()?;
+            let one = stat(one);
+            // Frames back to back, one wait after the last: a renderer's throughput.
+            // Enough of them to take about 100 ms, 2 at least and 200 at most.
+            let count = (100.0 / one.median).ceil().clamp(2.0, 200.0) as u32;
+            let b2b = (0..n)
+                .map(|_| Ok(r.render_back_to_back(&gpu.ctx, cam, k, count)?))
+                .collect::<Result<Vec<f64>>>()?;
+            gpu_frame = Some(one);
+            gpu_frame_b2b = Some((stat(b2b), count));
         }
     }
     let px = (w * h) as f64;
@@ -675,6 +693,8 @@ fn row(
         gpu_ssro_no_sparse_ms: gpu_no_sparse,
         cpu_frame_ms: cpu_frame,
         gpu_frame_ms: gpu_frame,
+        gpu_frame_back_to_back_ms: gpu_frame_b2b.map(|b| b.0),
+        gpu_frames_back_to_back: gpu_frame_b2b.map(|b| b.1),
         reference_ms,
         bvh_build_ms,
         surface_pixels: surface,
@@ -1083,14 +1103,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let reads = ssro_cpu::CpuSsro::new().depth_reads;
     let mut table = String::new();
     table += &format!(
-        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results); \"GPU without sparse samples\": the same pass with `sparse_first = false`, alternated with it rep by rep, its visibility checked equal.\n\n",
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results); \"GPU without sparse samples\": the same pass with `sparse_first = false`, alternated with it rep by rep, its visibility checked equal. \"GPU frame\": one whole frame (G-buffer, SSRO, composite) in one submission, waited for, by the wall clock, its targets made before the clock starts: a frame's latency; \"GPU frames back to back\": frames each recorded and submitted on its own, enough to take about 100 ms (2 to 200; `gpu_frames_back_to_back` in bench.json), with one wait after the last, ms a frame: a renderer's throughput, which frames per second are judged on.\n\n",
         cpu.nominal_ghz,
         measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | CPU ns/sample | bound ms | CPU / bound | fastest round / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | GPU frames back to back ms | CPU ns/sample | bound ms | CPU / bound | fastest round / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     for r in &rows {
@@ -1102,12 +1122,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let fastest = r.cpu_ssro_ms.min / bound_ms;
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {:.2} | {:.2} | {:.1}x | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {} | {:.2} | {:.2} | {:.1}x | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
             cell(&r.reference_over_cpu_ssro_per_round, "x"),
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, fastest, scattered_ms,
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), f(&r.gpu_frame_back_to_back_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, fastest, scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
         let mut j = serde_json::to_value(r)?;
@@ -1169,7 +1189,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let real_gpu = gpu
         .as_ref()
         .is_some_and(|g| g.ctx.adapter_info.device_type != wgpu::DeviceType::Cpu);
-    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS. \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass). \"Reference / bound\": the reference's median over the bound, the most the first ratio can be for a pass that runs at the bound; \"of the pass's reads\": over the bound of the reads this pass makes, for a pass that reads no more and runs at its bound.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | fastest round / bound (not judged) | cached reads in those rounds / the run's best | reference / bound | reference / bound of the pass's reads | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|---|---|\n");
+    table += &format!("\nTargets, judged on this run: the reference at least {REFERENCE_RATIO} times the CPU SSRO pass's time (set for the dragon and the cathedral); the CPU pass within {BOUND_RATIO}x of the bound; on a real GPU (not a CPU adapter such as llvmpipe), the SSRO pass under {GPU_SSRO_MS} ms at 1280x1024 and step 4, and the dragon's whole frame at 1280x1024 above {GPU_FRAME_FPS} FPS (1000 over the ms a frame of frames submitted back to back). \"Cached reads in those rounds\": the rate of cached reads measured beside the pass in each of its rounds over the best of the run, a gauge of the load the pass ran under (well below 1x, the machine gave that case's rounds less than its best, and the strict ratio counts that against the pass). \"Reference / bound\": the reference's median over the bound, the most the first ratio can be for a pass that runs at the bound; \"of the pass's reads\": over the bound of the reads this pass makes, for a pass that reads no more and runs at its bound.\n\n| case | reference / CPU SSRO (target >= {REFERENCE_RATIO}x) | CPU / bound (target <= {BOUND_RATIO}x) | fastest round / bound (not judged) | cached reads in those rounds / the run's best | reference / bound | reference / bound of the pass's reads | GPU SSRO at 1280x1024, step 4 (target < {GPU_SSRO_MS} ms) | GPU frame, dragon at 1280x1024 (target > {GPU_FRAME_FPS} FPS) |\n|---|---|---|---|---|---|---|---|---|\n");
     for (r, j) in rows.iter().zip(rows_json.iter_mut()) {
         let met = |ok: bool| if ok { "met" } else { "not met" };
         // The most the first target's ratio could be for a pass at the bound, and for one
@@ -1209,7 +1229,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
         let (frame_text, frame_ok) = on_gpu(
             paper_size && r.case == "dragon",
-            &r.gpu_frame_ms,
+            &r.gpu_frame_back_to_back_ms,
             1e3 / GPU_FRAME_FPS,
             |ms| format!("{:.0} FPS", 1e3 / ms),
         );

@@ -207,6 +207,19 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
         case["gpu_ssro_no_sparse_ms"].is_null(),
         "{case}"
     );
+    // Where a GPU frame was timed, so were frames back to back, 2 to 200 of them.
+    assert_eq!(
+        case["gpu_frame_ms"].is_null(),
+        case["gpu_frame_back_to_back_ms"].is_null(),
+        "{case}"
+    );
+    if !case["gpu_frame_ms"].is_null() {
+        let b2b = case["gpu_frame_back_to_back_ms"]["median"]
+            .as_f64()
+            .unwrap();
+        let count = case["gpu_frames_back_to_back"].as_u64().unwrap();
+        assert!(b2b > 0.0 && (2..=200).contains(&count), "{case}");
+    }
     // The work table has a row per case.
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();
     // The main table's rows have a cell for every column of its header.

@@ -61,14 +61,42 @@ impl Renderer {
     }
 
     /// Renders one whole frame (G-buffer, SSRO, composite) in one submission and waits
-    /// for it, reading nothing back: the frame time a renderer would see.
+    /// for it, reading nothing back: the latency of one frame, in ms. Its targets are
+    /// made before the clock starts, as a renderer makes them once.
     pub fn render_timed(
         &self,
         ctx: &GpuContext,
         camera: &Camera,
         constants: &SsroConstants,
     ) -> Result<f64> {
+        self.render_back_to_back(ctx, camera, constants, 1)
+    }
+
+    /// Renders `frames` whole frames (at least 1), each recorded and submitted on its
+    /// own, all of them back to back with one wait after the last, reading nothing back:
+    /// ms a frame. That is the throughput of a renderer that records a frame while the
+    /// GPU runs the one before (1000 over it is its frames per second), where
+    /// [`Renderer::render_timed`] gives one frame's latency, a wait included. The
+    /// targets are made once, before the clock starts; recording each frame on the CPU
+    /// is timed, as it is part of a renderer's frame.
+    pub fn render_back_to_back(
+        &self,
+        ctx: &GpuContext,
+        camera: &Camera,
+        constants: &SsroConstants,
+        frames: u32,
+    ) -> Result<f64> {
+        if frames == 0 {
+            return Err(ssro_core::Error::param("frames", "0: time at least one frame").into());
+        }
+        camera.validate()?;
         let (w, h) = (camera.width, camera.height);
+        if (w, h) != (constants.width, constants.height) {
+            return Err(ssro_core::Error::SizeMismatch(
+                "camera and SSRO constants sizes differ".into(),
+            )
+            .into());
+        }
         let dev = &ctx.device;
         let targets = GBufferTargets::with_layers(ctx, w, h, constants.layer2 != 0);
         let vis = visibility_texture(ctx, w, h);
@@ -82,33 +110,37 @@ impl Renderer {
         );
         let g = &targets.gbuffer;
         let views = [&g.depth, &g.normal, &vis].map(|t| t.create_view(&Default::default()));
-        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
-        let t = Instant::now();
-        let mut enc = dev.create_command_encoder(&Default::default());
-        self.gbuffer
-            .record(dev, &mut enc, &self.mesh, camera, &targets)?;
         let d2 = g
             .depth2
             .as_ref()
             .map(|t| t.create_view(&Default::default()));
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
         let inputs = SsroInputs {
             depth: &views[0],
             normal: &views[1],
             output: &views[2],
             depth2: d2.as_ref(),
         };
-        self.ssro
-            .record(dev, &mut enc, &inputs, constants, &decode)?;
         let io = CompositeInputs {
             gbuffer: g,
             visibility: &vis,
             output: &color,
         };
-        self.composite
-            .record(dev, &mut enc, &io, camera, constants)?;
-        ctx.queue.submit([enc.finish()]);
+        // Everything the previous frames left queued is done before the clock starts.
         ctx.wait()?;
-        Ok(t.elapsed().as_secs_f64() * 1e3)
+        let t = Instant::now();
+        for _ in 0..frames {
+            let mut enc = dev.create_command_encoder(&Default::default());
+            self.gbuffer
+                .record(dev, &mut enc, &self.mesh, camera, &targets)?;
+            self.ssro
+                .record(dev, &mut enc, &inputs, constants, &decode)?;
+            self.composite
+                .record(dev, &mut enc, &io, camera, constants)?;
+            ctx.queue.submit([enc.finish()]);
+        }
+        ctx.wait()?;
+        Ok(t.elapsed().as_secs_f64() * 1e3 / f64::from(frames))
     }
 
     /// Renders one frame and reads back G-buffer, visibility and colour. The second depth

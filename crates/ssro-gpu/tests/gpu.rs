@@ -514,3 +514,30 @@ fn targets_of_other_formats_are_an_error_not_a_panic() {
         assert!(e.is_some_and(|e| is_validation(&e, "gbuffer pipeline")));
     }
 }
+
+#[test]
+fn frames_timed_back_to_back_take_their_arguments_as_errors_not_panics() {
+    let name = "frames_timed_back_to_back_take_their_arguments_as_errors_not_panics";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let b = builtin::scene("knot").unwrap();
+    let (_, cam, c) = knot(96, 64);
+    let env = builtin::sky(64, 32).unwrap();
+    let r = ssro_gpu::Renderer::new(&ctx, &b.scene, &env).unwrap();
+    let is_param = |e: &GpuError, n: &str| matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { name, .. }) if *name == n);
+    let e = r.render_back_to_back(&ctx, &cam, &c, 0).unwrap_err();
+    assert!(is_param(&e, "frames"), "{e}");
+    let (_, other, _) = knot(64, 48);
+    let e = r.render_back_to_back(&ctx, &other, &c, 2).unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
+        "{e}"
+    );
+    for ms in [
+        r.render_timed(&ctx, &cam, &c).unwrap(),
+        r.render_back_to_back(&ctx, &cam, &c, 3).unwrap(),
+    ] {
+        assert!(ms.is_finite() && ms > 0.0, "{ms} ms a frame");
+    }
+}
