@@ -94,24 +94,26 @@ fn line(
 
 /// Round values for ticks over `[a, b]` (values, not their logarithms): on a linear axis
 /// multiples of 1, 2, 2.5 or 5 times a power of ten, about five of them; on a log axis
-/// the powers of ten, or 1-2-5 or 1-1.5-2-3-5-7 in each decade where the range spans
-/// too few, and the linear ticks where even those are fewer than three.
+/// the powers of ten where there are three, else 1-2-5 in each decade where there are
+/// four, else 1-1.5-2-3-5-7, and the linear ticks where even those are fewer than three.
 fn ticks(a: f64, b: f64, log: bool) -> Vec<f64> {
     let (a, b) = (a.min(b), a.max(b));
     if !(a.is_finite() && b.is_finite()) || b <= a {
         return vec![a];
     }
     if log && a > 0.0 {
-        for mantissas in [
-            &[1.0][..],
-            &[1.0, 2.0, 5.0],
-            &[1.0, 1.5, 2.0, 3.0, 5.0, 7.0],
-        ] {
+        // The coarsest set that gives enough ticks: three powers of ten, or four of 1-2-5.
+        let sets: [(&[f64], usize); 3] = [
+            (&[1.0], 3),
+            (&[1.0, 2.0, 5.0], 4),
+            (&[1.0, 1.5, 2.0, 3.0, 5.0, 7.0], 3),
+        ];
+        for (mantissas, enough) in sets {
             let v: Vec<f64> = (a.log10().floor() as i32..=b.log10().ceil() as i32)
                 .flat_map(|e| mantissas.iter().map(move |m| m * 10f64.powi(e)))
                 .filter(|&v| v >= a * (1.0 - 1e-9) && v <= b * (1.0 + 1e-9))
                 .collect();
-            if v.len() >= 3 {
+            if v.len() >= enough {
                 return v;
             }
         }
@@ -441,6 +443,8 @@ mod tests {
                 );
             }
         }
+        // Less than a decade and a half gets a tick between 200 and 449 ms.
+        assert!(ticks(30.0, 449.0, true).iter().any(|&v| v > 200.0));
         // The old ticks, evenly spaced in the log range, were not round.
         assert!(!round_ticks(&[0.87, 1.6, 2.9, 5.4, 10.0, 18.0]));
     }
