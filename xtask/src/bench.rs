@@ -76,13 +76,19 @@ fn stat(mut v: Vec<f64>) -> Stat {
 
 /// Runs `f` once to warm up, then `reps` times, timing each with the wall clock.
 fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
-    f()?;
-    let mut t = Vec::with_capacity(reps);
-    for _ in 0..reps.max(1) {
+    reported(reps, || {
         let s = Instant::now();
         f()?;
-        t.push(s.elapsed().as_secs_f64() * 1e3);
-    }
+        Ok(s.elapsed().as_secs_f64() * 1e3)
+    })
+}
+
+/// Runs `f` once to warm up, then `reps` times, keeping the times in ms it reports.
+fn reported(reps: usize, mut f: impl FnMut() -> Result<f64>) -> Result<Stat> {
+    f()?;
+    let t = (0..reps.max(1))
+        .map(|_| f())
+        .collect::<Result<Vec<f64>>>()?;
     Ok(stat(t))
 }
 
@@ -657,21 +663,15 @@ fn row(
         mismatch = Some(m.fraction);
         if frames {
             let r = ssro_gpu::Renderer::new(&gpu.ctx, &p.scene, &p.env)?;
-            let n = reps.clamp(1, 5);
-            // One frame, submitted and waited for: its latency. After one to warm up.
-            r.render_timed(&gpu.ctx, cam, k)?;
-            let one = (0..n)
-                .map(|_| Ok(r.render_timed(&gpu.ctx, cam, k)?))
-                .collect::<Result<Vec<f64>>>()?;
-            let one = stat(one);
+            let n = reps.min(5);
+            // One frame, submitted and waited for: its latency.
+            let one = reported(n, || Ok(r.render_timed(&gpu.ctx, cam, k)?))?;
             // Frames back to back, one wait after the last: a renderer's throughput.
             // Enough of them to take about 100 ms, 2 at least and 200 at most.
             let count = (100.0 / one.median).ceil().clamp(2.0, 200.0) as u32;
-            let b2b = (0..n)
-                .map(|_| Ok(r.render_back_to_back(&gpu.ctx, cam, k, count)?))
-                .collect::<Result<Vec<f64>>>()?;
+            let b2b = reported(n, || Ok(r.render_back_to_back(&gpu.ctx, cam, k, count)?))?;
             gpu_frame = Some(one);
-            gpu_frame_b2b = Some((stat(b2b), count));
+            gpu_frame_b2b = Some((b2b, count));
         }
     }
     let px = (w * h) as f64;

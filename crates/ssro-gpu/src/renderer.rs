@@ -89,25 +89,14 @@ impl Renderer {
         if frames == 0 {
             return Err(ssro_core::Error::param("frames", "0: time at least one frame").into());
         }
-        camera.validate()?;
-        let (w, h) = (camera.width, camera.height);
-        if (w, h) != (constants.width, constants.height) {
-            return Err(ssro_core::Error::SizeMismatch(
-                "camera and SSRO constants sizes differ".into(),
-            )
-            .into());
-        }
         let dev = &ctx.device;
-        let targets = GBufferTargets::with_layers(ctx, w, h, constants.layer2 != 0);
-        let vis = visibility_texture(ctx, w, h);
-        let color = texture(
+        let (targets, vis, color) = frame_targets(
             ctx,
-            "color",
-            w,
-            h,
-            wgpu::TextureFormat::Rgba32Float,
-            wgpu::TextureUsages::STORAGE_BINDING,
-        );
+            camera,
+            constants,
+            constants.layer2 != 0,
+            wgpu::TextureUsages::empty(),
+        )?;
         let g = &targets.gbuffer;
         let views = [&g.depth, &g.normal, &vis].map(|t| t.create_view(&Default::default()));
         let d2 = g
@@ -163,25 +152,14 @@ impl Renderer {
         constants: &SsroConstants,
         second_layer: bool,
     ) -> Result<Frame> {
-        camera.validate()?;
-        let (w, h) = (camera.width, camera.height);
-        if (w, h) != (constants.width, constants.height) {
-            return Err(ssro_core::Error::SizeMismatch(
-                "camera and SSRO constants sizes differ".into(),
-            )
-            .into());
-        }
         let dev = &ctx.device;
-        let targets = GBufferTargets::with_layers(ctx, w, h, second_layer);
-        let vis = visibility_texture(ctx, w, h);
-        let color = texture(
+        let (targets, vis, color) = frame_targets(
             ctx,
-            "color",
-            w,
-            h,
-            wgpu::TextureFormat::Rgba32Float,
-            wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::COPY_SRC,
-        );
+            camera,
+            constants,
+            second_layer,
+            wgpu::TextureUsages::COPY_SRC,
+        )?;
         let mut timings = FrameTimings::default();
         let stage = |f: &mut dyn FnMut(&mut wgpu::CommandEncoder) -> Result<()>| -> Result<f64> {
             let t = Instant::now();
@@ -236,4 +214,34 @@ impl Renderer {
             timings,
         })
     }
+}
+
+/// A frame's targets (G-buffer, visibility, colour, `color_usage` added to the colour's
+/// storage use) for `camera`, whose size must be the constants'.
+fn frame_targets(
+    ctx: &GpuContext,
+    camera: &Camera,
+    constants: &SsroConstants,
+    second_layer: bool,
+    color_usage: wgpu::TextureUsages,
+) -> Result<(GBufferTargets, wgpu::Texture, wgpu::Texture)> {
+    camera.validate()?;
+    let (w, h) = (camera.width, camera.height);
+    if (w, h) != (constants.width, constants.height) {
+        return Err(ssro_core::Error::SizeMismatch(
+            "camera and SSRO constants sizes differ".into(),
+        )
+        .into());
+    }
+    let targets = GBufferTargets::with_layers(ctx, w, h, second_layer);
+    let vis = visibility_texture(ctx, w, h);
+    let color = texture(
+        ctx,
+        "color",
+        w,
+        h,
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::STORAGE_BINDING | color_usage,
+    );
+    Ok((targets, vis, color))
 }
