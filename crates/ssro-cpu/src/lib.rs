@@ -16,8 +16,9 @@
 //! - [`reference_visibility`]: the ground truth, every surface pixel's reflection ray
 //!   traced through the BVH with `tmax` = the occlusion radius, any hit.
 //!
-//! Work is split by bands of rows so that both cores stay busy; buffers are flat and
-//! nothing is allocated per pixel.
+//! Work is split by bands of rows so that both cores stay busy; buffers are flat.
+//! [`CpuSsro`] keeps its storage: after the first frame of a size it allocates nothing,
+//! on any thread (`tests/allocations.rs` counts).
 //!
 //! `PERFORMANCE.md`, beside this crate's `Cargo.toml`, keeps the measurements behind the
 //! SSRO pass's design and what was tried and dropped.
