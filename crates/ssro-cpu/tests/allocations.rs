@@ -107,8 +107,9 @@ fn the_pass_allocates_nothing_after_the_first_frame_of_a_size() {
         expected.contains(&0) && expected.contains(&255),
         "both verdicts"
     );
-    // Each way of running, on the buffers the first frame made: the skip (tiles) and the
-    // probes (guesses) on and off, one layer and two.
+    // Every later frame, whatever way it runs, on the storage the first (the skip's tiles
+    // and the probes' guesses both on) made: the skip and the probes each off, and two
+    // layers.
     for (skip, probes, c) in [
         (true, true, &c),
         (false, true, &c),
@@ -117,17 +118,14 @@ fn the_pass_allocates_nothing_after_the_first_frame_of_a_size() {
     ] {
         pass.skip_empty = skip;
         pass.probes = probes;
-        // The first run of a way may make what that way needs once; the next two make
-        // nothing.
-        for frame in 0..3 {
+        for frame in 0..2 {
             let n = allocations_of(|| pass.run(&g, c, &mut out).unwrap());
-            if frame > 0 {
-                assert_eq!(
-                    n, 0,
-                    "frame {frame} with skip {skip}, probes {probes}, second layer {}: {n} allocations",
-                    c.layer2 != 0
-                );
-            }
+            assert_eq!(
+                n,
+                0,
+                "frame {frame} with skip {skip}, probes {probes}, second layer {}: {n} allocations",
+                c.layer2 != 0
+            );
         }
         if c.layer2 == 0 {
             assert_eq!(out.data, expected, "skip {skip}, probes {probes}");
