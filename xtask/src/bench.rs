@@ -434,6 +434,9 @@ struct Row {
     gpu_frame_back_to_back_ms: Option<Stat>,
     /// How many frames each of those timings ran.
     gpu_frames_back_to_back: Option<u32>,
+    /// The CPU's part of those frames, ms a frame: updating the passes' bindings,
+    /// recording and finishing, before each submit (`BackToBack::recording_ms`).
+    gpu_frame_recording_ms: Option<Stat>,
     reference_ms: Stat,
     bvh_build_ms: f64,
     surface_pixels: u64,
@@ -644,7 +647,7 @@ fn row(
         Stat::default()
     };
     let (mut gpu_ssro, mut gpu_no_sparse, mut gpu_frame, mut mismatch) = (None, None, None, None);
-    let mut gpu_frame_b2b: Option<(Stat, u32)> = None;
+    let mut gpu_frame_b2b: Option<(Stat, u32, Stat)> = None;
     let mut gpu_over_control = None;
     if let Some(gpu) = gpu {
         let times = gpu.ssro(g, k, reps, frames, control)?;
@@ -669,9 +672,15 @@ fn row(
             // Frames back to back, one wait after the last: a renderer's throughput.
             // Enough of them to take about 100 ms, 2 at least and 200 at most.
             let count = (100.0 / one.median).ceil().clamp(2.0, 200.0) as u32;
-            let b2b = reported(n, || Ok(r.render_back_to_back(&gpu.ctx, cam, k, count)?))?;
+            let mut recording = vec![];
+            let b2b = reported(n, || {
+                let b = r.render_back_to_back(&gpu.ctx, cam, k, count)?;
+                recording.push(b.recording_ms);
+                Ok(b.ms)
+            })?;
             gpu_frame = Some(one);
-            gpu_frame_b2b = Some((b2b, count));
+            // The first call warmed up, as `reported`'s own first call does.
+            gpu_frame_b2b = Some((b2b, count, stat(recording.split_off(1))));
         }
     }
     let px = (w * h) as f64;
@@ -695,6 +704,7 @@ fn row(
         gpu_frame_ms: gpu_frame,
         gpu_frame_back_to_back_ms: gpu_frame_b2b.map(|b| b.0),
         gpu_frames_back_to_back: gpu_frame_b2b.map(|b| b.1),
+        gpu_frame_recording_ms: gpu_frame_b2b.map(|b| b.2),
         reference_ms,
         bvh_build_ms,
         surface_pixels: surface,
@@ -1103,14 +1113,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let reads = ssro_cpu::CpuSsro::new().depth_reads;
     let mut table = String::new();
     table += &format!(
-        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results); \"GPU without sparse samples\": the same pass with `sparse_first = false`, alternated with it rep by rep, its visibility checked equal. \"GPU frame\": one whole frame (G-buffer, SSRO, composite) in one submission, waited for, by the wall clock, its targets made before the clock starts: a frame's latency; \"GPU frames back to back\": frames each recorded and submitted on its own, enough to take about 100 ms (2 to 200; `gpu_frames_back_to_back` in bench.json), with one wait after the last, ms a frame: a renderer's throughput, which frames per second are judged on.\n\n",
+        "Machine: {model}, {cores} threads, {ghz:.2} GHz (nominal {:.2}, measured {:.2}), {lanes} f32 lanes (SIMD); measured read bandwidth {bw:.1} GB/s. GPU: {}; GPU SSRO timed by {}, with its skip and every {}th sample of a march tested first (`SsroPass::sparse_first`; the same results); \"GPU without sparse samples\": the same pass with `sparse_first = false`, alternated with it rep by rep, its visibility checked equal. \"GPU frame\": one whole frame (G-buffer, SSRO, composite) in one submission, waited for, by the wall clock, its targets made before the clock starts: a frame's latency; \"GPU frames back to back\": frames each recorded and submitted on its own, enough to take about 100 ms (2 to 200; `gpu_frames_back_to_back` in bench.json), with one wait after the last, ms a frame: a renderer's throughput, which frames per second are judged on; the targets and the passes' bindings made once before the clock (`SsroPass::bind` and its twins), so that a frame makes no wgpu resource; \"their recording\": the CPU's part of those frames before each submit (updating the bindings, recording the passes, finishing the command buffer), while the GPU runs the frames before, which on a software adapter shares the CPU's cores.\n\n",
         cpu.nominal_ghz,
         measured_ghz,
         adapter.clone().unwrap_or_else(|| "none".into()),
         gpu.as_ref().map_or("-", |g| g.timing_method()),
         ssro_gpu::SPARSE_STRIDE,
     );
-    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | GPU frames back to back ms | CPU ns/sample | bound ms | CPU / bound | fastest round / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    table += "| case | size | step | radius | tested samples/px | CPU SSRO ms (min-max) | CPU plain march ms | GPU SSRO ms | GPU without sparse samples ms | reference ms | reference / CPU SSRO | the same per round (min-max) | CPU frame ms | GPU frame ms | GPU frames back to back ms | their recording, CPU ms | CPU ns/sample | bound ms | CPU / bound | fastest round / bound | scattered reads ms | pass reads/px (depth + tiles) | bound of its reads ms | CPU / that bound |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     let mut rows_json = vec![];
     let cell = |s: &Stat, unit: &str| format!("{:.2}{unit} ({:.2}-{:.2})", s.median, s.min, s.max);
     for r in &rows {
@@ -1122,12 +1132,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let fastest = r.cpu_ssro_ms.min / bound_ms;
         let f = |s: &Option<Stat>| s.map_or("-".to_owned(), |s| format!("{:.2}", s.median));
         table += &format!(
-            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {} | {:.2} | {:.2} | {:.1}x | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
+            "| {} | {}x{} | {} | {} | {:.1} | {:.1} ({:.1}-{:.1}) | {:.1} | {} | {} | {:.1} | {:.2}x | {} | {:.1} | {} | {} | {} | {:.2} | {:.2} | {:.1}x | {:.1}x | {:.1} | {:.1} + {:.1} | {:.2} | {:.1}x |\n",
             r.case, r.width, r.height, r.step_px, r.radius, r.tested_per_pixel,
             r.cpu_ssro_ms.median, r.cpu_ssro_ms.min, r.cpu_ssro_ms.max, r.cpu_plain_march_ms.median,
             f(&r.gpu_ssro_ms), f(&r.gpu_ssro_no_sparse_ms), r.reference_ms.median, r.speedup_vs_reference,
             cell(&r.reference_over_cpu_ssro_per_round, "x"),
-            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), f(&r.gpu_frame_back_to_back_ms), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, fastest, scattered_ms,
+            r.cpu_frame_ms.median, f(&r.gpu_frame_ms), f(&r.gpu_frame_back_to_back_ms), r.gpu_frame_recording_ms.map_or("-".to_owned(), |s| format!("{:.3}", s.median)), r.cpu_ns_per_tested_sample, bound_ms, r.cpu_ssro_ms.median / bound_ms, fastest, scattered_ms,
             r.pass_depth_reads_per_pixel, r.pass_tile_reads_per_pixel, own_ms, r.cpu_ssro_ms.median / own_ms
         );
         let mut j = serde_json::to_value(r)?;

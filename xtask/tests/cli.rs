@@ -219,6 +219,9 @@ fn bench_quick_runs_and_writes_its_tables_and_charts() {
             .unwrap();
         let count = case["gpu_frames_back_to_back"].as_u64().unwrap();
         assert!(b2b > 0.0 && (2..=200).contains(&count), "{case}");
+        // Their recording on the CPU is a part of each frame.
+        let rec = case["gpu_frame_recording_ms"]["median"].as_f64().unwrap();
+        assert!(rec > 0.0 && rec < b2b, "{case}");
     }
     // The work table has a row per case.
     let md = std::fs::read_to_string(out.join("bench.md")).unwrap();

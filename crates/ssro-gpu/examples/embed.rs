@@ -8,9 +8,9 @@
 //! Everything but the SSRO pass is the kind of code a renderer already has, written here
 //! with plain wgpu: the device, and a raster pass (`embed.wgsl`) that draws a floor and
 //! a wall into a reversed-Z `Depth32Float` depth buffer (infinite far plane) and
-//! world-space normals in `Rgba16Float`. The SSRO pass is made once from that device,
-//! reads those two textures as they are, and records into the same command encoder
-//! right after the raster. Its output, one `R32Float` texture of visibility, would
+//! world-space normals in `Rgba16Float`. The SSRO pass is made once from that device and
+//! bound once to those two textures as they are; each frame it records into the same
+//! command encoder right after the raster. Its output, one `R32Float` texture of visibility, would
 //! normally feed your composite. Here it is read back (`ssro_gpu::read_texture_with`,
 //! which takes any device and queue), checked where the answer is
 //! plain (the floor just in front of the wall is occluded, the floor near the eye is
@@ -106,21 +106,22 @@ fn main() -> Result<()> {
         false,
     )?;
 
-    // A frame: your raster, then SSRO, in one encoder and one submit.
+    // Its binding to your textures: uniforms and a bind group, made once.
+    let inputs = SsroInputs {
+        depth: &depth_view,
+        normal: &normal_view,
+        output: &visibility_view,
+        depth2: None,
+    };
+    let mut binding = pass.bind(&device, &inputs, &constants, &decode)?;
+
+    // A frame: your raster, then SSRO, in one encoder and one submit. `update` writes the
+    // uniforms that changed (the view rotation, if the camera turned), and `dispatch`
+    // records without making any wgpu resource.
     let mut encoder = device.create_command_encoder(&Default::default());
     raster.record(&mut encoder, &depth_view, &normal_view);
-    pass.record(
-        &device,
-        &mut encoder,
-        &SsroInputs {
-            depth: &depth_view,
-            normal: &normal_view,
-            output: &visibility_view,
-            depth2: None,
-        },
-        &constants,
-        &decode,
-    )?;
+    pass.update(&device, &queue, &mut binding, &constants, &decode)?;
+    pass.dispatch(&mut encoder, &binding, None);
     queue.submit([encoder.finish()]);
     let codes: Vec<u8> = ssro_gpu::read_texture_with(&device, &queue, &visibility, 4)?
         .chunks_exact(4)

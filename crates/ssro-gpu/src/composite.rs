@@ -111,6 +111,11 @@ impl CompositePass {
     }
 
     /// Records the composite of `io.gbuffer` and `io.visibility` into `io.output`.
+    ///
+    /// This makes a uniform buffer and a bind group each call; a renderer that shades
+    /// the same textures every frame makes them once with [`CompositePass::bind`],
+    /// moves the camera with [`CompositePass::update`] and records with
+    /// [`CompositePass::dispatch`], which makes nothing.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -119,21 +124,26 @@ impl CompositePass {
         camera: &Camera,
         constants: &SsroConstants,
     ) -> Result<()> {
+        let binding = self.bind(device, io, camera, constants)?;
+        self.dispatch(encoder, &binding);
+        Ok(())
+    }
+
+    /// Makes the resources of a composite of `io` that later frames reuse: the uniform
+    /// (written from `camera` and `constants`) and the bind group.
+    pub fn bind(
+        &self,
+        device: &wgpu::Device,
+        io: &CompositeInputs,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) -> Result<CompositeBinding> {
         let CompositeInputs {
             gbuffer,
             visibility,
             output,
         } = io;
-        let r = camera.view_to_world_rotation();
-        let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
-        let uniform = CompositeUniform {
-            c: *constants,
-            world_from_view: [col(r.x_axis), col(r.y_axis), col(r.z_axis)],
-            sh: self.sh.to_gpu(),
-            env_width: self.env.width(),
-            env_height: self.env.height(),
-            _pad: [0; 2],
-        };
+        let uniform = self.uniform(camera, constants);
         let views = [
             &gbuffer.depth,
             &gbuffer.normal,
@@ -143,11 +153,11 @@ impl CompositePass {
             output,
         ]
         .map(|t| t.create_view(&Default::default()));
-        let bind_group = scoped(device, "composite bind group", || {
+        let (group, buf) = scoped(device, "composite bind group", || {
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("composite uniform"),
                 contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             });
             let mut entries = vec![wgpu::BindGroupEntry {
                 binding: 0,
@@ -167,19 +177,69 @@ impl CompositePass {
                 binding: 7,
                 resource: wgpu::BindingResource::TextureView(&views[5]),
             });
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("composite"),
                 layout: &self.layout,
                 entries: &entries,
-            })
+            });
+            (group, buf)
         })?;
+        Ok(CompositeBinding {
+            group,
+            buf,
+            uniform,
+        })
+    }
+
+    /// Brings `binding` to this frame's `camera` and `constants`, writing its uniform
+    /// (with `Queue::write_buffer`) only where they changed.
+    pub fn update(
+        &self,
+        queue: &wgpu::Queue,
+        binding: &mut CompositeBinding,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) {
+        let uniform = self.uniform(camera, constants);
+        if bytemuck::bytes_of(&uniform) != bytemuck::bytes_of(&binding.uniform) {
+            queue.write_buffer(&binding.buf, 0, bytemuck::bytes_of(&uniform));
+            binding.uniform = uniform;
+        }
+    }
+
+    /// Records `binding`'s composite into `encoder`, making no resource.
+    pub fn dispatch(&self, encoder: &mut wgpu::CommandEncoder, binding: &CompositeBinding) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("composite"),
             timestamp_writes: None,
         });
         pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
-        Ok(())
+        pass.set_bind_group(0, &binding.group, &[]);
+        let c = &binding.uniform.c;
+        pass.dispatch_workgroups(c.width.div_ceil(8), c.height.div_ceil(8), 1);
     }
+
+    /// The uniform of one frame.
+    fn uniform(&self, camera: &Camera, constants: &SsroConstants) -> CompositeUniform {
+        let r = camera.view_to_world_rotation();
+        let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
+        CompositeUniform {
+            c: *constants,
+            world_from_view: [col(r.x_axis), col(r.y_axis), col(r.z_axis)],
+            sh: self.sh.to_gpu(),
+            env_width: self.env.width(),
+            env_height: self.env.height(),
+            _pad: [0; 2],
+        }
+    }
+}
+
+/// One composite's resources, kept from frame to frame ([`CompositePass::bind`]): its
+/// uniform and its bind group on the inputs' views. [`CompositePass::dispatch`] records
+/// it without making anything.
+pub struct CompositeBinding {
+    group: wgpu::BindGroup,
+    buf: wgpu::Buffer,
+    /// What the uniform holds now.
+    uniform: CompositeUniform,
 }

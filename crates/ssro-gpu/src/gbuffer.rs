@@ -434,6 +434,11 @@ impl GBufferPass {
 
     /// Records the raster of `mesh` seen by `camera` into `targets` (cleared first), and the
     /// depth-peeling pass for the second layer when `targets` has one.
+    ///
+    /// This makes a uniform buffer and the bind groups each call; a renderer that draws
+    /// into the same targets every frame makes them once with [`GBufferPass::bind`],
+    /// moves the camera with [`GBufferPass::update`] and records with
+    /// [`GBufferPass::draw`], which makes nothing.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -442,7 +447,21 @@ impl GBufferPass {
         camera: &Camera,
         targets: &GBufferTargets,
     ) -> Result<()> {
-        camera.validate()?;
+        let binding = self.bind(device, mesh, camera, targets)?;
+        self.draw(encoder, &binding);
+        Ok(())
+    }
+
+    /// Makes the resources of a raster of `mesh` into `targets` that later frames reuse:
+    /// the camera's uniform (written from `camera`), the views and the bind groups.
+    pub fn bind(
+        &self,
+        device: &wgpu::Device,
+        mesh: &GpuMesh,
+        camera: &Camera,
+        targets: &GBufferTargets,
+    ) -> Result<GBufferBinding> {
+        let uniform = GBufferUniform::new(camera)?;
         if targets.formats() != self.formats() {
             return Err(GpuError::Validation {
                 stage: "gbuffer targets",
@@ -453,24 +472,20 @@ impl GBufferPass {
                 ),
             });
         }
-        let uniform = GBufferUniform {
-            view: camera.view().to_cols_array_2d(),
-            clip_from_view: camera.clip_from_view_reversed_z().to_cols_array_2d(),
-        };
         let g = &targets.gbuffer;
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
         // What the raster writes: the float textures, or their bits' targets.
         let (depth, normal, depth2) = match &targets.bits {
             Some(b) => (&b.depth, &b.normal, b.depth2.as_ref()),
             None => (&g.depth, &g.normal, g.depth2.as_ref()),
         };
-        let views = [depth, normal, &g.material, &targets.zbuffer]
-            .map(|t| t.create_view(&Default::default()));
+        let views = [depth, normal, &g.material, &targets.zbuffer].map(view);
         // One uniform buffer serves both passes.
-        let (bind_group, buf) = scoped(device, "gbuffer bind group", || {
+        let (group, buf) = scoped(device, "gbuffer bind group", || {
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("gbuffer uniform"),
                 contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             });
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("gbuffer"),
@@ -488,6 +503,80 @@ impl GBufferPass {
             });
             (group, buf)
         })?;
+        let peel = match (depth2, &targets.zbuffer2) {
+            (Some(d2), Some(z2)) => {
+                // Depth peeling: the nearest surface behind the first layer.
+                let group = two_entry_group(
+                    device,
+                    "gbuffer peel bind group",
+                    &self.peel_layout,
+                    [
+                        (0, buf.as_entire_binding()),
+                        (
+                            self.formats().first_layer_binding(),
+                            wgpu::BindingResource::TextureView(&view(depth)),
+                        ),
+                    ],
+                )?;
+                Some((group, [view(d2), view(z2)]))
+            }
+            _ => None,
+        };
+        let mut unpack = Vec::new();
+        if let Some(b) = &targets.bits {
+            // The bits into the float textures, each pair the same size: depth and the
+            // second layer with the one-channel unpack, normal with the four-channel.
+            let mut jobs = vec![(&b.depth, &g.depth, 0), (&b.normal, &g.normal, 1)];
+            if let (Some(from), Some(to)) = (&b.depth2, &g.depth2) {
+                jobs.push((from, to, 0));
+            }
+            let layouts = self.unpack.as_ref().expect("formats checked: Bits");
+            for (from, to, which) in jobs {
+                let out = [1, 2][which];
+                let group = two_entry_group(
+                    device,
+                    "gbuffer unpack bind group",
+                    &layouts[which].1,
+                    [
+                        (0, wgpu::BindingResource::TextureView(&view(from))),
+                        (out, wgpu::BindingResource::TextureView(&view(to))),
+                    ],
+                )?;
+                unpack.push((which, group));
+            }
+        }
+        Ok(GBufferBinding {
+            uniform: buf,
+            camera: uniform,
+            group,
+            vertices: mesh.vertices.clone(),
+            vertex_count: mesh.vertex_count,
+            views,
+            peel,
+            unpack,
+            size: (g.width, g.height),
+        })
+    }
+
+    /// Points `binding` at `camera`, writing its uniform (with `Queue::write_buffer`) only
+    /// where the view or projection changed.
+    pub fn update(
+        &self,
+        queue: &wgpu::Queue,
+        binding: &mut GBufferBinding,
+        camera: &Camera,
+    ) -> Result<()> {
+        let uniform = GBufferUniform::new(camera)?;
+        if bytemuck::bytes_of(&uniform) != bytemuck::bytes_of(&binding.camera) {
+            queue.write_buffer(&binding.uniform, 0, bytemuck::bytes_of(&uniform));
+            binding.camera = uniform;
+        }
+        Ok(())
+    }
+
+    /// Records `binding`'s raster (and its peel and unpack passes) into `encoder`, making
+    /// no resource.
+    pub fn draw(&self, encoder: &mut wgpu::CommandEncoder, binding: &GBufferBinding) {
         let attach = |view, c: f64| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -528,71 +617,66 @@ impl GBufferPass {
             });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, group, &[]);
-            pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-            pass.draw(0..mesh.vertex_count, 0..1);
+            pass.set_vertex_buffer(0, binding.vertices.slice(..));
+            pass.draw(0..binding.vertex_count, 0..1);
         };
+        let views = &binding.views;
         let colors = [
             attach(&views[0], 0.0),
             attach(&views[1], 0.0),
             attach(&views[2], u32::MAX as f64),
         ];
-        draw("gbuffer", &self.pipeline, &bind_group, &colors, &views[3]);
-        if let (Some(d2), Some(z2)) = (depth2, &targets.zbuffer2) {
-            // Depth peeling: the nearest surface behind the first layer.
-            let first = depth.create_view(&Default::default());
-            let (d2v, z2v) = (
-                d2.create_view(&Default::default()),
-                z2.create_view(&Default::default()),
-            );
-            let peel_group = two_entry_group(
-                device,
-                "gbuffer peel bind group",
-                &self.peel_layout,
-                [
-                    (0, buf.as_entire_binding()),
-                    (
-                        self.formats().first_layer_binding(),
-                        wgpu::BindingResource::TextureView(&first),
-                    ),
-                ],
-            )?;
-            draw(
-                "gbuffer peel",
-                &self.peel,
-                &peel_group,
-                &[attach(&d2v, 0.0)],
-                &z2v,
-            );
+        draw(
+            "gbuffer",
+            &self.pipeline,
+            &binding.group,
+            &colors,
+            &views[3],
+        );
+        if let Some((group, [d2, z2])) = &binding.peel {
+            draw("gbuffer peel", &self.peel, group, &[attach(d2, 0.0)], z2);
         }
-        if let (Some(b), Some([r, rgba])) = (&targets.bits, &self.unpack) {
-            // The bits into the float textures, each pair the same size.
-            let mut jobs = vec![(&b.depth, &g.depth, r, 1), (&b.normal, &g.normal, rgba, 2)];
-            if let (Some(from), Some(to)) = (&b.depth2, &g.depth2) {
-                jobs.push((from, to, r, 1));
-            }
-            for (from, to, (pipeline, layout), out) in jobs {
-                let (fv, tv) = (
-                    from.create_view(&Default::default()),
-                    to.create_view(&Default::default()),
-                );
-                let group = two_entry_group(
-                    device,
-                    "gbuffer unpack bind group",
-                    layout,
-                    [
-                        (0, wgpu::BindingResource::TextureView(&fv)),
-                        (out, wgpu::BindingResource::TextureView(&tv)),
-                    ],
-                )?;
+        if let Some(pipelines) = &self.unpack {
+            let (w, h) = binding.size;
+            for (which, group) in &binding.unpack {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("gbuffer unpack"),
                     timestamp_writes: None,
                 });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &group, &[]);
-                pass.dispatch_workgroups(g.width.div_ceil(8), g.height.div_ceil(8), 1);
+                pass.set_pipeline(&pipelines[*which].0);
+                pass.set_bind_group(0, group, &[]);
+                pass.dispatch_workgroups(w.div_ceil(8), h.div_ceil(8), 1);
             }
         }
-        Ok(())
     }
+}
+
+impl GBufferUniform {
+    /// The view and reversed-Z projection of a validated `camera`.
+    fn new(camera: &Camera) -> Result<Self> {
+        camera.validate()?;
+        Ok(GBufferUniform {
+            view: camera.view().to_cols_array_2d(),
+            clip_from_view: camera.clip_from_view_reversed_z().to_cols_array_2d(),
+        })
+    }
+}
+
+/// One G-buffer raster's resources, kept from frame to frame ([`GBufferPass::bind`]): the
+/// camera's uniform, the targets' views and the bind groups. [`GBufferPass::draw`]
+/// records it without making anything.
+pub struct GBufferBinding {
+    uniform: wgpu::Buffer,
+    /// What the uniform holds now.
+    camera: GBufferUniform,
+    group: wgpu::BindGroup,
+    vertices: wgpu::Buffer,
+    vertex_count: u32,
+    /// Depth (or its bits), normal (or its bits), material and the z-buffer.
+    views: [wgpu::TextureView; 4],
+    /// The peel pass's bind group and its targets (second depth, its z-buffer).
+    peel: Option<(wgpu::BindGroup, [wgpu::TextureView; 2])>,
+    /// The unpack passes: which pipeline (one channel or four) and its bind group.
+    unpack: Vec<(usize, wgpu::BindGroup)>,
+    size: (u32, u32),
 }

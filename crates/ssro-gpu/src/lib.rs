@@ -12,7 +12,8 @@
 //! - [`SsroPass`] (`ssro.wgsl`): the SSRO compute pass. Made once from **your**
 //!   `wgpu::Device`, it records into **your** `CommandEncoder`, reading your depth
 //!   (linear, or a hardware `Depth32Float` buffer) and normals (view or world space) and
-//!   writing visibility into a texture you own. See [`SsroPass::record`]. It skips empty
+//!   writing visibility into a texture you own. See [`SsroPass::record`], or, to make
+//!   nothing per frame, [`SsroPass::bind`] once and [`SsroPass::dispatch`]. It skips empty
 //!   space with min-depth tiles, as the CPU pass does, with the same results.
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
 //!
@@ -32,14 +33,14 @@ mod ssro;
 pub mod testing;
 mod textures;
 
-pub use composite::{CompositeInputs, CompositePass};
+pub use composite::{CompositeBinding, CompositeInputs, CompositePass};
 pub use context::GpuContext;
 pub use denoise::{denoise_on_gbuffer, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
-pub use gbuffer::{GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
-pub use renderer::{Frame, FrameTimings, Renderer};
+pub use gbuffer::{GBufferBinding, GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
+pub use renderer::{BackToBack, Frame, FrameTimings, Renderer};
 pub use ssro::{
-    ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroInputs, SsroPass,
-    SPARSE_STRIDE, VISIBILITY_FORMAT,
+    ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroBinding, SsroInputs,
+    SsroPass, SPARSE_STRIDE, VISIBILITY_FORMAT,
 };
 pub use textures::{read_texture, read_texture_with, UploadedGBuffer};

@@ -24,6 +24,17 @@ pub struct FrameTimings {
     pub composite: f64,
 }
 
+/// What [`Renderer::render_back_to_back`] measured, in ms a frame.
+#[derive(Clone, Copy, Debug)]
+pub struct BackToBack {
+    /// The whole time over the frames: a renderer's throughput.
+    pub ms: f64,
+    /// The CPU's part of it before each submit: updating the bindings, recording the
+    /// three passes and finishing the command buffer. The GPU runs the frames before
+    /// meanwhile; on a software adapter (lavapipe) it shares the CPU's cores.
+    pub recording_ms: f64,
+}
+
 /// Everything one GPU frame produced, read back to the CPU.
 pub struct Frame {
     /// The G-buffer the GPU rasterized.
@@ -69,23 +80,26 @@ impl Renderer {
         camera: &Camera,
         constants: &SsroConstants,
     ) -> Result<f64> {
-        self.render_back_to_back(ctx, camera, constants, 1)
+        Ok(self.render_back_to_back(ctx, camera, constants, 1)?.ms)
     }
 
     /// Renders `frames` whole frames (at least 1), each recorded and submitted on its
     /// own, all of them back to back with one wait after the last, reading nothing back:
     /// ms a frame. That is the throughput of a renderer that records a frame while the
     /// GPU runs the one before (1000 over it is its frames per second), where
-    /// [`Renderer::render_timed`] gives one frame's latency, a wait included. The
-    /// targets are made once, before the clock starts; recording each frame on the CPU
-    /// is timed, as it is part of a renderer's frame.
+    /// [`Renderer::render_timed`] gives one frame's latency, a wait included.
+    ///
+    /// As a renderer does, it makes the targets and the passes' bindings once, before
+    /// the clock starts; each frame then updates the bindings (the camera does not move,
+    /// so nothing is written) and records from them, making no wgpu resource. That CPU
+    /// work is timed, as it is part of a renderer's frame, and is also returned alone.
     pub fn render_back_to_back(
         &self,
         ctx: &GpuContext,
         camera: &Camera,
         constants: &SsroConstants,
         frames: u32,
-    ) -> Result<f64> {
+    ) -> Result<BackToBack> {
         if frames == 0 {
             return Err(ssro_core::Error::param("frames", "0: time at least one frame").into());
         }
@@ -115,21 +129,36 @@ impl Renderer {
             visibility: &vis,
             output: &color,
         };
+        // A renderer's resources for its targets, made once.
+        let mut raster = self.gbuffer.bind(dev, &self.mesh, camera, &targets)?;
+        let mut ssro = self.ssro.bind(dev, &inputs, constants, &decode)?;
+        let mut shade = self.composite.bind(dev, &io, camera, constants)?;
         // Everything the previous frames left queued is done before the clock starts.
         ctx.wait()?;
         let t = Instant::now();
+        let mut recording = 0.0;
         for _ in 0..frames {
-            let mut enc = dev.create_command_encoder(&Default::default());
-            self.gbuffer
-                .record(dev, &mut enc, &self.mesh, camera, &targets)?;
+            let r = Instant::now();
+            // A frame's uniforms (written only where they changed), then its passes.
+            self.gbuffer.update(&ctx.queue, &mut raster, camera)?;
             self.ssro
-                .record(dev, &mut enc, &inputs, constants, &decode)?;
+                .update(dev, &ctx.queue, &mut ssro, constants, &decode)?;
             self.composite
-                .record(dev, &mut enc, &io, camera, constants)?;
-            ctx.queue.submit([enc.finish()]);
+                .update(&ctx.queue, &mut shade, camera, constants);
+            let mut enc = dev.create_command_encoder(&Default::default());
+            self.gbuffer.draw(&mut enc, &raster);
+            self.ssro.dispatch(&mut enc, &ssro, None);
+            self.composite.dispatch(&mut enc, &shade);
+            let commands = enc.finish();
+            recording += r.elapsed().as_secs_f64();
+            ctx.queue.submit([commands]);
         }
         ctx.wait()?;
-        Ok(t.elapsed().as_secs_f64() * 1e3 / f64::from(frames))
+        let per_frame = |s: f64| s * 1e3 / f64::from(frames);
+        Ok(BackToBack {
+            ms: per_frame(t.elapsed().as_secs_f64()),
+            recording_ms: per_frame(recording),
+        })
     }
 
     /// Renders one frame and reads back G-buffer, visibility and colour. The second depth

@@ -289,6 +289,10 @@ impl SsroPass {
     /// [`SsroConstants::new`]) fixes the image size; the textures in `inputs` must have
     /// that size. The per-dispatch uniforms live in buffers made for this call, so any
     /// number of dispatches can be recorded before one submit.
+    ///
+    /// This makes three small uniform buffers and a bind group each call. A renderer that
+    /// dispatches on the same textures every frame makes them once with
+    /// [`SsroPass::bind`] and records with [`SsroPass::dispatch`], which makes nothing.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -311,12 +315,162 @@ impl SsroPass {
         decode: &InputDecode,
         timestamps: Option<wgpu::ComputePassTimestampWrites>,
     ) -> Result<()> {
-        if constants.layer2 != 0 && inputs.depth2.is_none() {
+        let binding = self.bind(device, inputs, constants, decode)?;
+        self.dispatch(encoder, &binding, timestamps);
+        Ok(())
+    }
+
+    /// Makes the resources of a dispatch on `inputs` that later frames reuse: the
+    /// uniforms (written from `constants` and `decode`), the bind group, and the
+    /// min-depth tiles' buffer (shared with the pass's other dispatches, which each
+    /// rebuild the tiles before their march). [`SsroPass::dispatch`] then records it,
+    /// and [`SsroPass::update`] rewrites what a frame changes.
+    ///
+    /// The uniforms are this binding's own: dispatches of one binding recorded before one
+    /// submit all read what the last [`SsroPass::update`] before it wrote (the rule of
+    /// `Queue::write_buffer`). Use a binding per dispatch in a submit, or
+    /// [`SsroPass::record`].
+    pub fn bind(
+        &self,
+        device: &wgpu::Device,
+        inputs: &SsroInputs,
+        constants: &SsroConstants,
+        decode: &InputDecode,
+    ) -> Result<SsroBinding> {
+        let plan = self.plan(device, inputs.depth2.is_some(), constants)?;
+        let tiles = self.tiles(device, plan.floats)?;
+        let views = [
+            inputs.depth.clone(),
+            inputs.normal.clone(),
+            inputs.output.clone(),
+            inputs.depth2.unwrap_or(&self.no_layer2).clone(),
+        ];
+        scoped(device, "ssro bind group", || {
+            let uniform = |label, contents| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents,
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                })
+            };
+            let uniforms = [
+                uniform("ssro constants", bytemuck::bytes_of(constants)),
+                uniform("ssro input decode", bytemuck::bytes_of(decode)),
+                uniform("ssro skip tiles", bytemuck::bytes_of(&plan.skip)),
+            ];
+            SsroBinding {
+                bind_group: self.bind_group(device, &uniforms, &tiles, &views),
+                uniforms,
+                tiles,
+                views,
+                has_depth2: inputs.depth2.is_some(),
+                constants: *constants,
+                decode: *decode,
+                skip: plan.skip,
+            }
+        })
+    }
+
+    /// Brings `binding` to this frame's `constants` and `decode`, and to the pass's
+    /// [`SsroPass::skip_empty`] and [`SsroPass::sparse_first`] as they are now: it
+    /// writes only the uniforms that changed (with `Queue::write_buffer`), so a frame
+    /// whose parameters did not change writes nothing. The image size and whether a
+    /// second layer is bound are the binding's: for other textures make another one.
+    /// Where a shorter step needs more min-depth tiles than its buffer holds, the buffer
+    /// grows, and the bind group with it.
+    pub fn update(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        binding: &mut SsroBinding,
+        constants: &SsroConstants,
+        decode: &InputDecode,
+    ) -> Result<()> {
+        let (w, h) = (binding.constants.width, binding.constants.height);
+        if (constants.width, constants.height) != (w, h) {
+            return Err(ssro_core::Error::SizeMismatch(format!(
+                "the binding's textures are {w}x{h} but the SSRO constants describe {}x{}",
+                constants.width, constants.height
+            ))
+            .into());
+        }
+        let plan = self.plan(device, binding.has_depth2, constants)?;
+        if binding.tiles.size() < plan.floats * 4 {
+            binding.tiles = self.tiles(device, plan.floats)?;
+            binding.bind_group = scoped(device, "ssro bind group", || {
+                self.bind_group(device, &binding.uniforms, &binding.tiles, &binding.views)
+            })?;
+        }
+        let write = |buf: &wgpu::Buffer, old: &[u8], new: &[u8]| {
+            if old != new {
+                queue.write_buffer(buf, 0, new);
+            }
+        };
+        let [constants_buf, decode_buf, skip_buf] = &binding.uniforms;
+        write(
+            constants_buf,
+            bytemuck::bytes_of(&binding.constants),
+            bytemuck::bytes_of(constants),
+        );
+        write(
+            decode_buf,
+            bytemuck::bytes_of(&binding.decode),
+            bytemuck::bytes_of(decode),
+        );
+        write(
+            skip_buf,
+            bytemuck::bytes_of(&binding.skip),
+            bytemuck::bytes_of(&plan.skip),
+        );
+        (binding.constants, binding.decode, binding.skip) = (*constants, *decode, plan.skip);
+        Ok(())
+    }
+
+    /// Records `binding`'s dispatch into `encoder`, making no resource: the min-depth
+    /// tiles' two small dispatches where the march skips, then the march, in one compute
+    /// pass (with GPU timestamps at its start and end where `timestamps` is given; the
+    /// device needs `Features::TIMESTAMP_QUERY`).
+    pub fn dispatch(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        binding: &SsroBinding,
+        timestamps: Option<wgpu::ComputePassTimestampWrites>,
+    ) {
+        let (skip, constants) = (&binding.skip, &binding.constants);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ssro"),
+            timestamp_writes: timestamps,
+        });
+        pass.set_bind_group(0, &binding.bind_group, &[]);
+        if skip.enabled != 0 {
+            // Layer z of each dispatch builds table z: the usual windows', then the long.
+            let (tw, th) = (
+                skip.window.tiles_w.max(skip.long.tiles_w),
+                skip.window.tiles_h.max(skip.long.tiles_h),
+            );
+            for p in [&self.tiles_base, &self.tiles_runs] {
+                pass.set_pipeline(p);
+                pass.dispatch_workgroups(tw.div_ceil(8), th.div_ceil(8), 1 + skip.long_enabled);
+            }
+        }
+        pass.set_pipeline(&self.pipeline);
+        // A workgroup per 8x8 tile of pixels (ssro_main: 64 invocations in 4x2 blocks).
+        pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
+    }
+
+    /// The skip uniform for `constants` and the floats its tables take (at least 1),
+    /// after checking that a second layer is bound where the constants read one.
+    fn plan(
+        &self,
+        device: &wgpu::Device,
+        has_depth2: bool,
+        constants: &SsroConstants,
+    ) -> Result<SkipPlan> {
+        if constants.layer2 != 0 && !has_depth2 {
             return Err(
                 ssro_core::Error::param("second_layer", "no second depth layer given").into(),
             );
         }
-        let depth2 = inputs.depth2.unwrap_or(&self.no_layer2);
         // The tiles for this step, where the march can skip, and those of the long
         // windows where the step allows them (as the CPU pass decides).
         use ssro_core::ssro::{skip_long_tile_shift_for_step, skip_tile_shift_for_step};
@@ -339,100 +493,90 @@ impl SsroPass {
             // Tiles too large for one binding (images of some 10k x 10k and more): no skip.
             (skip, floats) = (SkipTiles::zeroed(), 0);
         }
-        let floats = floats.max(1);
         if self.sparse_first {
             skip.sparse = SPARSE_STRIDE;
         }
-        let tiles = {
-            // A panic elsewhere cannot leave the cached buffer half made.
-            let mut cached = self.tiles.lock().unwrap_or_else(|e| e.into_inner());
-            if cached.as_ref().is_none_or(|b| b.size() < floats * 4) {
-                *cached = Some(scoped(device, "ssro tiles", || {
-                    device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some("ssro min-depth tiles"),
-                        size: floats * 4,
-                        usage: wgpu::BufferUsages::STORAGE,
-                        mapped_at_creation: false,
-                    })
-                })?);
-            }
-            cached.clone().expect("just made")
-        };
-        let bind_group = scoped(device, "ssro bind group", || {
-            let t = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("ssro skip tiles"),
-                contents: bytemuck::bytes_of(&skip),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            let c = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("ssro constants"),
-                contents: bytemuck::bytes_of(constants),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            let d = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("ssro input decode"),
-                contents: bytemuck::bytes_of(decode),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("ssro"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: c.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: d.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::TextureView(inputs.depth),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::TextureView(inputs.normal),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: wgpu::BindingResource::TextureView(inputs.output),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 5,
-                        resource: wgpu::BindingResource::TextureView(depth2),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 6,
-                        resource: tiles.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 7,
-                        resource: t.as_entire_binding(),
-                    },
-                ],
-            })
-        })?;
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("ssro"),
-            timestamp_writes: timestamps,
-        });
-        pass.set_bind_group(0, &bind_group, &[]);
-        if skip.enabled != 0 {
-            // Layer z of each dispatch builds table z: the usual windows', then the long.
-            let (tw, th) = (
-                skip.window.tiles_w.max(skip.long.tiles_w),
-                skip.window.tiles_h.max(skip.long.tiles_h),
-            );
-            for p in [&self.tiles_base, &self.tiles_runs] {
-                pass.set_pipeline(p);
-                pass.dispatch_workgroups(tw.div_ceil(8), th.div_ceil(8), 1 + skip.long_enabled);
-            }
+        Ok(SkipPlan {
+            skip,
+            floats: floats.max(1),
+        })
+    }
+
+    /// The pass's tiles buffer, grown to hold `floats` where it is smaller.
+    fn tiles(&self, device: &wgpu::Device, floats: u64) -> Result<wgpu::Buffer> {
+        // A panic elsewhere cannot leave the cached buffer half made.
+        let mut cached = self.tiles.lock().unwrap_or_else(|e| e.into_inner());
+        if cached.as_ref().is_none_or(|b| b.size() < floats * 4) {
+            *cached = Some(scoped(device, "ssro tiles", || {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some("ssro min-depth tiles"),
+                    size: floats * 4,
+                    usage: wgpu::BufferUsages::STORAGE,
+                    mapped_at_creation: false,
+                })
+            })?);
         }
-        pass.set_pipeline(&self.pipeline);
-        // A workgroup per 8x8 tile of pixels (ssro_main: 64 invocations in 4x2 blocks).
-        pass.dispatch_workgroups(constants.width.div_ceil(8), constants.height.div_ceil(8), 1);
-        Ok(())
+        Ok(cached.clone().expect("just made"))
+    }
+
+    /// The bind group of a binding's uniforms (constants, decode, skip), tiles and views
+    /// (depth, normal, output, second layer).
+    fn bind_group(
+        &self,
+        device: &wgpu::Device,
+        uniforms: &[wgpu::Buffer; 3],
+        tiles: &wgpu::Buffer,
+        views: &[wgpu::TextureView; 4],
+    ) -> wgpu::BindGroup {
+        let [constants, decode, skip] = uniforms;
+        let [depth, normal, output, depth2] = views;
+        let view = wgpu::BindingResource::TextureView;
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("ssro"),
+            layout: &self.layout,
+            entries: &[
+                (0, constants.as_entire_binding()),
+                (1, decode.as_entire_binding()),
+                (2, view(depth)),
+                (3, view(normal)),
+                (4, view(output)),
+                (5, view(depth2)),
+                (6, tiles.as_entire_binding()),
+                (7, skip.as_entire_binding()),
+            ]
+            .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource }),
+        })
+    }
+}
+
+/// The skip uniform of a dispatch and the floats of its tiles.
+struct SkipPlan {
+    skip: SkipTiles,
+    floats: u64,
+}
+
+/// One SSRO dispatch's resources, kept from frame to frame ([`SsroPass::bind`]): its
+/// uniforms, its bind group on the inputs' views, and the tiles' buffer.
+/// [`SsroPass::dispatch`] records it without making anything. It belongs to the pass
+/// that made it, and holds its textures' views (so keeps them alive).
+pub struct SsroBinding {
+    bind_group: wgpu::BindGroup,
+    /// The constants, the input decode and the skip tiles' uniform.
+    uniforms: [wgpu::Buffer; 3],
+    tiles: wgpu::Buffer,
+    /// Depth, normal, output and second layer (the pass's placeholder where none).
+    views: [wgpu::TextureView; 4],
+    has_depth2: bool,
+    /// What the uniforms hold now.
+    constants: SsroConstants,
+    decode: InputDecode,
+    skip: SkipTiles,
+}
+
+impl SsroBinding {
+    /// The constants the uniforms hold.
+    pub fn constants(&self) -> &SsroConstants {
+        &self.constants
     }
 }
 

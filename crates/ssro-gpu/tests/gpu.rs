@@ -534,10 +534,16 @@ fn frames_timed_back_to_back_take_their_arguments_as_errors_not_panics() {
         matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
         "{e}"
     );
+    let b2b = r.render_back_to_back(&ctx, &cam, &c, 3).unwrap();
     for ms in [
         r.render_timed(&ctx, &cam, &c).unwrap(),
-        r.render_back_to_back(&ctx, &cam, &c, 3).unwrap(),
+        b2b.ms,
+        b2b.recording_ms,
     ] {
         assert!(ms.is_finite() && ms > 0.0, "{ms} ms a frame");
     }
+    assert!(
+        b2b.recording_ms < b2b.ms,
+        "{b2b:?}: recording is part of the frame"
+    );
 }

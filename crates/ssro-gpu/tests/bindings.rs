@@ -1,0 +1,368 @@
+//! The passes' kept bindings (`bind`, `update`, then `dispatch` or `draw` every frame):
+//! the same pixels as a fresh `record` with the frame's values, after updates too, and no
+//! wgpu resource made per frame (counted with wgpu's `counters` feature).
+
+use ssro_core::{builtin, Camera, GBuffer, SsroConstants, SsroParams};
+use ssro_gpu::testing::context_or_skip;
+use ssro_gpu::{
+    CompositeInputs, CompositePass, GBufferPass, GBufferTargets, GpuContext, GpuError, GpuMesh,
+    InputDecode, SsroInputs, SsroPass, UploadedGBuffer,
+};
+
+const W: u32 = 160;
+const H: u32 = 120;
+
+/// The knot, its camera at `W x H`, and its CPU G-buffer.
+fn knot() -> (ssro_core::Scene, Camera, GBuffer, f32) {
+    let b = builtin::scene("knot").unwrap();
+    let mut cam = b.scene.default_camera(W, H).unwrap();
+    cam.near = 0.1;
+    let bvh = ssro_cpu::SceneBvh::build(&b.scene).unwrap();
+    let g = ssro_cpu::render_gbuffer(&bvh, &cam, None).unwrap();
+    (b.scene, cam, g, b.radius)
+}
+
+fn constants(cam: &Camera, radius: f32, step_px: f32) -> SsroConstants {
+    let params = SsroParams {
+        radius,
+        step_px,
+        ..Default::default()
+    };
+    SsroConstants::new(&params, &cam.projection()).unwrap()
+}
+
+fn target(ctx: &GpuContext, format: wgpu::TextureFormat) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: None,
+        size: wgpu::Extent3d {
+            width: W,
+            height: H,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+/// Submits `enc` and reads `t` back.
+fn submit_and_read(ctx: &GpuContext, enc: wgpu::CommandEncoder, t: &wgpu::Texture) -> Vec<u8> {
+    ctx.queue.submit([enc.finish()]);
+    let bpp = t.format().block_copy_size(None).unwrap();
+    ssro_gpu::read_texture(ctx, t, bpp).unwrap()
+}
+
+/// The G-buffer's views and an output texture, as the SSRO pass takes them.
+struct SsroTargets {
+    views: [wgpu::TextureView; 3],
+    out: wgpu::Texture,
+}
+
+impl SsroTargets {
+    fn new(ctx: &GpuContext, up: &UploadedGBuffer) -> Self {
+        let out = target(ctx, ssro_gpu::VISIBILITY_FORMAT);
+        let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+        SsroTargets { views, out }
+    }
+
+    fn inputs(&self) -> SsroInputs<'_> {
+        SsroInputs {
+            depth: &self.views[0],
+            normal: &self.views[1],
+            output: &self.views[2],
+            depth2: None,
+        }
+    }
+}
+
+/// The visibility a fresh `record` writes with `c`.
+fn recorded(ctx: &GpuContext, pass: &SsroPass, t: &SsroTargets, c: &SsroConstants) -> Vec<u8> {
+    let decode = InputDecode::new(
+        ssro_gpu::DepthInput::Linear,
+        ssro_gpu::NormalInput::View,
+        false,
+    )
+    .unwrap();
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    pass.record(&ctx.device, &mut enc, &t.inputs(), c, &decode)
+        .unwrap();
+    submit_and_read(ctx, enc, &t.out)
+}
+
+fn occluded(bytes: &[u8]) -> usize {
+    let v: Vec<f32> = bytemuck::pod_collect_to_vec(bytes);
+    v.iter().filter(|&&x| x == 0.0).count()
+}
+
+#[test]
+fn an_ssro_binding_gives_what_record_gives_after_every_update() {
+    let name = "an_ssro_binding_gives_what_record_gives_after_every_update";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (_, cam, g, radius) = knot();
+    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let t = SsroTargets::new(&ctx, &up);
+    let decode = InputDecode::new(
+        ssro_gpu::DepthInput::Linear,
+        ssro_gpu::NormalInput::View,
+        false,
+    )
+    .unwrap();
+    // A long step first, whose min-depth tiles are few, then shorter ones whose tiles
+    // outgrow that buffer, a shorter radius, and a repeat that writes nothing.
+    let frames = [
+        constants(&cam, radius, 12.0),
+        constants(&cam, radius, 12.0),
+        constants(&cam, radius, 1.0),
+        constants(&cam, radius * 0.25, 1.0),
+        constants(&cam, radius, 2.0),
+    ];
+    let mut binding = pass
+        .bind(&ctx.device, &t.inputs(), &frames[0], &decode)
+        .unwrap();
+    let mut seen = Vec::new();
+    for (i, c) in frames.iter().enumerate() {
+        pass.update(&ctx.device, &ctx.queue, &mut binding, c, &decode)
+            .unwrap();
+        assert_eq!(binding.constants(), c);
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        pass.dispatch(&mut enc, &binding, None);
+        let bound = submit_and_read(&ctx, enc, &t.out);
+        let fresh = recorded(&ctx, &pass, &t, c);
+        assert!(
+            bound == fresh,
+            "frame {i} ({c:?}): the binding's pixels differ"
+        );
+        seen.push(occluded(&bound));
+    }
+    // The updates took effect: the frames' answers differ where their constants do.
+    eprintln!("{name}: occluded pixels by frame {seen:?}");
+    assert!(seen[0] > 100, "{seen:?}");
+    assert_eq!(seen[0], seen[1]);
+    assert!(
+        seen[2] != seen[0] && seen[3] != seen[2] && seen[4] != seen[3],
+        "{seen:?}"
+    );
+
+    // What a binding cannot take is an error, and leaves it as it was.
+    let small = Camera {
+        width: W / 2,
+        ..cam
+    };
+    let e = pass
+        .update(
+            &ctx.device,
+            &ctx.queue,
+            &mut binding,
+            &constants(&small, radius, 2.0),
+            &decode,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
+        "{e}"
+    );
+    let mut two = frames[4];
+    two.layer2 = 1;
+    let e = pass
+        .update(&ctx.device, &ctx.queue, &mut binding, &two, &decode)
+        .unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
+        "{e}"
+    );
+    assert_eq!(binding.constants(), &frames[4]);
+}
+
+#[test]
+fn gbuffer_and_composite_bindings_follow_the_camera() {
+    let name = "gbuffer_and_composite_bindings_follow_the_camera";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (scene, a, g, radius) = knot();
+    // The same camera turned and moved a little.
+    let b = Camera {
+        eye: a.eye + glam::Vec3::new(0.6, 0.3, 0.0),
+        ..a
+    };
+    let c = constants(&a, radius, 2.0);
+    let mesh = GpuMesh::new(&ctx, &scene).unwrap();
+    let raster = GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
+    let words = |g: &GBuffer| {
+        let mut v: Vec<u32> = g.depth.iter().map(|x| x.to_bits()).collect();
+        v.extend(g.normal.iter().flat_map(|n| n.to_array()).map(f32::to_bits));
+        v.extend(&g.material);
+        v
+    };
+    let targets = GBufferTargets::new(&ctx, W, H);
+    let drawn = |cam: &Camera| {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        raster
+            .record(&ctx.device, &mut enc, &mesh, cam, &targets)
+            .unwrap();
+        ctx.queue.submit([enc.finish()]);
+        words(&targets.gbuffer.download(&ctx).unwrap())
+    };
+    let (fresh_a, fresh_b) = (drawn(&a), drawn(&b));
+    assert!(fresh_a != fresh_b, "the two cameras see the same G-buffer");
+    let mut binding = raster.bind(&ctx.device, &mesh, &a, &targets).unwrap();
+    for (cam, fresh) in [
+        (&a, &fresh_a),
+        (&b, &fresh_b),
+        (&b, &fresh_b),
+        (&a, &fresh_a),
+    ] {
+        raster.update(&ctx.queue, &mut binding, cam).unwrap();
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        raster.draw(&mut enc, &binding);
+        ctx.queue.submit([enc.finish()]);
+        let got = words(&targets.gbuffer.download(&ctx).unwrap());
+        assert!(&got == fresh, "the bound raster differs from a fresh one");
+    }
+
+    // The composite of the CPU G-buffer and its visibility.
+    let env = builtin::sky(64, 32).unwrap();
+    let shade = CompositePass::new(&ctx, &env, env.irradiance_sh9(), &scene.materials).unwrap();
+    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let t = SsroTargets::new(&ctx, &up);
+    recorded(&ctx, &pass, &t, &c);
+    let color = target(&ctx, wgpu::TextureFormat::Rgba32Float);
+    let io = CompositeInputs {
+        gbuffer: &up,
+        visibility: &t.out,
+        output: &color,
+    };
+    let composited = |cam: &Camera| {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        shade.record(&ctx.device, &mut enc, &io, cam, &c).unwrap();
+        submit_and_read(&ctx, enc, &color)
+    };
+    // Only the camera's rotation reaches the composite: turn it.
+    let turned = Camera {
+        target: a.target + glam::Vec3::new(1.0, 0.0, 0.0),
+        ..a
+    };
+    let (fresh_a, fresh_t) = (composited(&a), composited(&turned));
+    assert!(
+        fresh_a != fresh_t,
+        "the turned camera shades the same colours"
+    );
+    let mut binding = shade.bind(&ctx.device, &io, &a, &c).unwrap();
+    for (cam, fresh) in [(&turned, &fresh_t), (&a, &fresh_a)] {
+        shade.update(&ctx.queue, &mut binding, cam, &c);
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        shade.dispatch(&mut enc, &binding);
+        assert!(
+            &submit_and_read(&ctx, enc, &color) == fresh,
+            "the bound composite differs"
+        );
+    }
+}
+
+/// wgpu's live buffers, bind groups, textures and views on `ctx`'s device.
+fn live(ctx: &GpuContext) -> [isize; 4] {
+    let h = ctx.device.get_internal_counters().hal;
+    [
+        h.buffers.read(),
+        h.bind_groups.read(),
+        h.textures.read(),
+        h.texture_views.read(),
+    ]
+}
+
+#[test]
+fn frames_recorded_from_bindings_make_no_gpu_resources() {
+    let name = "frames_recorded_from_bindings_make_no_gpu_resources";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (scene, cam, _, radius) = knot();
+    let c = constants(&cam, radius, 2.0);
+    let mesh = GpuMesh::new(&ctx, &scene).unwrap();
+    let raster = GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let env = builtin::sky(64, 32).unwrap();
+    let shade = CompositePass::new(&ctx, &env, env.irradiance_sh9(), &scene.materials).unwrap();
+    let targets = GBufferTargets::with_layers(&ctx, W, H, false);
+    let t = SsroTargets::new(&ctx, &targets.gbuffer);
+    let color = target(&ctx, wgpu::TextureFormat::Rgba32Float);
+    let io = CompositeInputs {
+        gbuffer: &targets.gbuffer,
+        visibility: &t.out,
+        output: &color,
+    };
+    let decode = InputDecode::new(
+        ssro_gpu::DepthInput::Linear,
+        ssro_gpu::NormalInput::View,
+        false,
+    )
+    .unwrap();
+    let dev = &ctx.device;
+    let mut bound = (
+        raster.bind(dev, &mesh, &cam, &targets).unwrap(),
+        pass.bind(dev, &t.inputs(), &c, &decode).unwrap(),
+        shade.bind(dev, &io, &cam, &c).unwrap(),
+    );
+    if live(&ctx) == [0; 4] {
+        // Only a backend that keeps no counters (or wgpu built without them) reads 0 here.
+        eprintln!(
+            "\n!!!! SKIPPED {name}: {} keeps no resource counters\n",
+            ctx.adapter_name()
+        );
+        assert!(
+            !ssro_gpu::testing::gpu_required(),
+            "{name}: no counters on the CI adapter"
+        );
+        return;
+    }
+    // Three frames into one encoder, nothing submitted: whatever a frame makes stays
+    // alive in the encoder, so the live counts show it.
+    let frames = |per_call: bool, bound: &mut (_, _, _)| {
+        let before = live(&ctx);
+        let mut enc = dev.create_command_encoder(&Default::default());
+        for _ in 0..3 {
+            if per_call {
+                raster.record(dev, &mut enc, &mesh, &cam, &targets).unwrap();
+                pass.record(dev, &mut enc, &t.inputs(), &c, &decode)
+                    .unwrap();
+                shade.record(dev, &mut enc, &io, &cam, &c).unwrap();
+            } else {
+                let (r, s, k) = bound;
+                raster.update(&ctx.queue, r, &cam).unwrap();
+                pass.update(dev, &ctx.queue, s, &c, &decode).unwrap();
+                shade.update(&ctx.queue, k, &cam, &c);
+                raster.draw(&mut enc, r);
+                pass.dispatch(&mut enc, s, None);
+                shade.dispatch(&mut enc, k);
+            }
+        }
+        let after = live(&ctx);
+        ctx.queue.submit([enc.finish()]);
+        ctx.wait().unwrap();
+        std::array::from_fn::<isize, 4, _>(|i| after[i] - before[i])
+    };
+    // The control: `record` makes buffers, bind groups and views each call, and the
+    // counts show them.
+    let control = frames(true, &mut bound);
+    eprintln!(
+        "{name}: three frames by record made {control:?} (buffers, bind groups, textures, views)"
+    );
+    assert!(
+        control[0] >= 3 * 5 && control[1] >= 3 * 3 && control[3] > 0,
+        "{control:?}"
+    );
+    let kept = frames(false, &mut bound);
+    assert_eq!(
+        kept, [0; 4],
+        "three frames from bindings made (buffers, bind groups, textures, views)"
+    );
+}
