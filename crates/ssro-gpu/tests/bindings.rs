@@ -80,14 +80,19 @@ impl SsroTargets {
     }
 }
 
-/// The visibility a fresh `record` writes with `c`.
-fn recorded(ctx: &GpuContext, pass: &SsroPass, t: &SsroTargets, c: &SsroConstants) -> Vec<u8> {
-    let decode = InputDecode::new(
+/// The decoding of a linear depth and view-space normals, as a CPU G-buffer has them.
+fn linear_view() -> InputDecode {
+    InputDecode::new(
         ssro_gpu::DepthInput::Linear,
         ssro_gpu::NormalInput::View,
         false,
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The visibility a fresh `record` writes with `c`.
+fn recorded(ctx: &GpuContext, pass: &SsroPass, t: &SsroTargets, c: &SsroConstants) -> Vec<u8> {
+    let decode = linear_view();
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     pass.record(&ctx.device, &mut enc, &t.inputs(), c, &decode)
         .unwrap();
@@ -109,12 +114,7 @@ fn an_ssro_binding_gives_what_record_gives_after_every_update() {
     let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
     let pass = SsroPass::new(&ctx.device).unwrap();
     let t = SsroTargets::new(&ctx, &up);
-    let decode = InputDecode::new(
-        ssro_gpu::DepthInput::Linear,
-        ssro_gpu::NormalInput::View,
-        false,
-    )
-    .unwrap();
+    let decode = linear_view();
     // A long step first, whose min-depth tiles are few, then shorter ones whose tiles
     // outgrow that buffer, a shorter radius, and a repeat that writes nothing.
     let frames = [
@@ -300,12 +300,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
         visibility: &t.out,
         output: &color,
     };
-    let decode = InputDecode::new(
-        ssro_gpu::DepthInput::Linear,
-        ssro_gpu::NormalInput::View,
-        false,
-    )
-    .unwrap();
+    let decode = linear_view();
     let dev = &ctx.device;
     let mut bound = (
         raster.bind(dev, &mesh, &cam, &targets).unwrap(),
