@@ -143,7 +143,7 @@ impl CompositePass {
             visibility,
             output,
         } = io;
-        let uniform = self.uniform(camera, constants);
+        let uniform = self.uniform(camera, constants)?;
         let views = [
             &gbuffer.depth,
             &gbuffer.normal,
@@ -199,12 +199,13 @@ impl CompositePass {
         binding: &mut CompositeBinding,
         camera: &Camera,
         constants: &SsroConstants,
-    ) {
-        let uniform = self.uniform(camera, constants);
+    ) -> Result<()> {
+        let uniform = self.uniform(camera, constants)?;
         if bytemuck::bytes_of(&uniform) != bytemuck::bytes_of(&binding.uniform) {
             queue.write_buffer(&binding.buf, 0, bytemuck::bytes_of(&uniform));
             binding.uniform = uniform;
         }
+        Ok(())
     }
 
     /// Records `binding`'s composite into `encoder`, making no resource.
@@ -219,18 +220,19 @@ impl CompositePass {
         pass.dispatch_workgroups(c.width.div_ceil(8), c.height.div_ceil(8), 1);
     }
 
-    /// The uniform of one frame.
-    fn uniform(&self, camera: &Camera, constants: &SsroConstants) -> CompositeUniform {
+    /// The uniform of one frame, for a valid `camera`.
+    fn uniform(&self, camera: &Camera, constants: &SsroConstants) -> Result<CompositeUniform> {
+        camera.validate()?;
         let r = camera.view_to_world_rotation();
         let col = |c: glam::Vec3| [c.x, c.y, c.z, 0.0];
-        CompositeUniform {
+        Ok(CompositeUniform {
             c: *constants,
             world_from_view: [col(r.x_axis), col(r.y_axis), col(r.z_axis)],
             sh: self.sh.to_gpu(),
             env_width: self.env.width(),
             env_height: self.env.height(),
             _pad: [0; 2],
-        }
+        })
     }
 }
 

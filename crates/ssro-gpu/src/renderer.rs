@@ -144,7 +144,7 @@ impl Renderer {
             self.ssro
                 .update(dev, &ctx.queue, &mut ssro, constants, &decode)?;
             self.composite
-                .update(&ctx.queue, &mut shade, camera, constants);
+                .update(&ctx.queue, &mut shade, camera, constants)?;
             let mut enc = dev.create_command_encoder(&Default::default());
             self.gbuffer.draw(&mut enc, &raster);
             self.ssro.dispatch(&mut enc, &ssro, None);

@@ -227,6 +227,20 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
         let got = words(&targets.gbuffer.download(&ctx).unwrap());
         assert!(&got == fresh, "the bound raster differs from a fresh one");
     }
+    // A camera the pass cannot take is an error, and leaves the binding drawing `a`.
+    let bad = Camera {
+        eye: glam::Vec3::NAN,
+        ..a
+    };
+    let e = raster.update(&ctx.queue, &mut binding, &bad).unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
+        "{e}"
+    );
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    raster.draw(&mut enc, &binding);
+    ctx.queue.submit([enc.finish()]);
+    assert!(words(&targets.gbuffer.download(&ctx).unwrap()) == fresh_a);
 
     // The composite of the CPU G-buffer and its visibility.
     let env = builtin::sky(64, 32).unwrap();
@@ -258,7 +272,7 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
     );
     let mut binding = shade.bind(&ctx.device, &io, &a, &c).unwrap();
     for (cam, fresh) in [(&turned, &fresh_t), (&a, &fresh_a)] {
-        shade.update(&ctx.queue, &mut binding, cam, &c);
+        shade.update(&ctx.queue, &mut binding, cam, &c).unwrap();
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         shade.dispatch(&mut enc, &binding);
         assert!(
@@ -266,6 +280,13 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
             "the bound composite differs"
         );
     }
+    let e = shade
+        .update(&ctx.queue, &mut binding, &bad, &c)
+        .unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
+        "{e}"
+    );
 }
 
 /// wgpu's live buffers, bind groups, textures and views on `ctx`'s device.
@@ -334,7 +355,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
                 let (r, s, k) = bound;
                 raster.update(&ctx.queue, r, &cam).unwrap();
                 pass.update(dev, &ctx.queue, s, &c, &decode).unwrap();
-                shade.update(&ctx.queue, k, &cam, &c);
+                shade.update(&ctx.queue, k, &cam, &c).unwrap();
                 raster.draw(&mut enc, r);
                 pass.dispatch(&mut enc, s, None);
                 shade.dispatch(&mut enc, k);
