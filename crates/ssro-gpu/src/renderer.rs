@@ -72,8 +72,8 @@ impl Renderer {
     }
 
     /// Renders one whole frame (G-buffer, SSRO, composite) in one submission and waits
-    /// for it, reading nothing back: the latency of one frame, in ms. Its targets are
-    /// made before the clock starts, as a renderer makes them once.
+    /// for it, reading nothing back: the latency of one frame, in ms. Its targets and
+    /// the passes' bindings are made before the clock starts, as a renderer makes them once.
     pub fn render_timed(
         &self,
         ctx: &GpuContext,
