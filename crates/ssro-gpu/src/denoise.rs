@@ -58,6 +58,10 @@ impl DenoisePass {
 
     /// Records the filter of `visibility` (an `R32Float` texture of Visibility codes / 255,
     /// as [`crate::SsroPass`] writes) into `output` (`R32Float`, storage).
+    ///
+    /// This makes a uniform buffer and a bind group each call; to filter the same
+    /// textures every frame, make them once with [`DenoisePass::bind`] and record with
+    /// [`DenoisePass::dispatch`], which makes nothing.
     pub fn record(
         &self,
         device: &wgpu::Device,
@@ -67,21 +71,29 @@ impl DenoisePass {
         output: &wgpu::TextureView,
         params: &DenoiseParams,
     ) -> Result<()> {
-        let uniform = DenoiseUniform {
-            width: gbuffer.width,
-            height: gbuffer.height,
-            radius_px: params.radius_px,
-            sigma_depth: params.sigma_depth,
-            normal_squarings: params.normal_squarings,
-            _pad: [0; 3],
-        };
+        let binding = self.bind(device, gbuffer, visibility, output, params)?;
+        self.dispatch(encoder, &binding);
+        Ok(())
+    }
+
+    /// Makes the resources of a filter of these textures that later frames reuse: the
+    /// uniform (written from `params`) and the bind group.
+    pub fn bind(
+        &self,
+        device: &wgpu::Device,
+        gbuffer: &UploadedGBuffer,
+        visibility: &wgpu::TextureView,
+        output: &wgpu::TextureView,
+        params: &DenoiseParams,
+    ) -> Result<DenoiseBinding> {
+        let uniform = DenoiseUniform::new(gbuffer.width, gbuffer.height, params);
         let d = gbuffer.depth.create_view(&Default::default());
         let n = gbuffer.normal.create_view(&Default::default());
-        let bind_group = scoped(device, "denoise bind group", || {
+        scoped(device, "denoise bind group", || {
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("denoise uniform"),
                 contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             });
             let entries = [
                 wgpu::BindGroupEntry {
@@ -105,21 +117,70 @@ impl DenoisePass {
                     resource: wgpu::BindingResource::TextureView(output),
                 },
             ];
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
+            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("denoise"),
                 layout: &self.layout,
                 entries: &entries,
-            })
-        })?;
+            });
+            DenoiseBinding {
+                group,
+                buf,
+                uniform,
+            }
+        })
+    }
+
+    /// Brings `binding` to this frame's `params`, writing its uniform (with
+    /// `Queue::write_buffer`) only where they changed.
+    pub fn update(
+        &self,
+        queue: &wgpu::Queue,
+        binding: &mut DenoiseBinding,
+        params: &DenoiseParams,
+    ) {
+        let u = &binding.uniform;
+        let uniform = DenoiseUniform::new(u.width, u.height, params);
+        if uniform != binding.uniform {
+            queue.write_buffer(&binding.buf, 0, bytemuck::bytes_of(&uniform));
+            binding.uniform = uniform;
+        }
+    }
+
+    /// Records `binding`'s filter into `encoder`, making no resource.
+    pub fn dispatch(&self, encoder: &mut wgpu::CommandEncoder, binding: &DenoiseBinding) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("denoise"),
             timestamp_writes: None,
         });
         pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        pass.dispatch_workgroups(gbuffer.width.div_ceil(8), gbuffer.height.div_ceil(8), 1);
-        Ok(())
+        pass.set_bind_group(0, &binding.group, &[]);
+        let u = &binding.uniform;
+        pass.dispatch_workgroups(u.width.div_ceil(8), u.height.div_ceil(8), 1);
     }
+}
+
+impl DenoiseUniform {
+    /// The uniform of a `width x height` image filtered with `params`.
+    fn new(width: u32, height: u32, params: &DenoiseParams) -> Self {
+        DenoiseUniform {
+            width,
+            height,
+            radius_px: params.radius_px,
+            sigma_depth: params.sigma_depth,
+            normal_squarings: params.normal_squarings,
+            _pad: [0; 3],
+        }
+    }
+}
+
+/// One denoise filter's resources, kept from frame to frame ([`DenoisePass::bind`]): its
+/// uniform and its bind group on the textures' views. [`DenoisePass::dispatch`] records
+/// it without making anything.
+pub struct DenoiseBinding {
+    group: wgpu::BindGroup,
+    buf: wgpu::Buffer,
+    /// What the uniform holds now.
+    uniform: DenoiseUniform,
 }
 
 /// Runs the GPU denoise on a CPU G-buffer and visibility map and reads the graded result.

@@ -35,7 +35,7 @@ mod textures;
 
 pub use composite::{CompositeBinding, CompositeInputs, CompositePass};
 pub use context::GpuContext;
-pub use denoise::{denoise_on_gbuffer, DenoisePass, DenoiseUniform};
+pub use denoise::{denoise_on_gbuffer, DenoiseBinding, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
 pub use gbuffer::{GBufferBinding, GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
 pub use renderer::{BackToBack, Frame, FrameTimings, Renderer};

@@ -2,11 +2,12 @@
 //! the same pixels as a fresh `record` with the frame's values, after updates too, and no
 //! wgpu resource made per frame (counted with wgpu's `counters` feature).
 
+use ssro_core::ssro::DenoiseParams;
 use ssro_core::{builtin, Camera, GBuffer, SsroConstants, SsroParams};
 use ssro_gpu::testing::context_or_skip;
 use ssro_gpu::{
-    CompositeInputs, CompositePass, GBufferPass, GBufferTargets, GpuContext, GpuError, GpuMesh,
-    InputDecode, SsroInputs, SsroPass, UploadedGBuffer,
+    CompositeInputs, CompositePass, DenoisePass, GBufferPass, GBufferTargets, GpuContext, GpuError,
+    GpuMesh, InputDecode, SsroInputs, SsroPass, UploadedGBuffer,
 };
 
 const W: u32 = 160;
@@ -48,6 +49,10 @@ fn target(ctx: &GpuContext, format: wgpu::TextureFormat) -> wgpu::Texture {
             | wgpu::TextureUsages::COPY_SRC,
         view_formats: &[],
     })
+}
+
+fn view(t: &wgpu::Texture) -> wgpu::TextureView {
+    t.create_view(&Default::default())
 }
 
 /// Submits `enc` and reads `t` back.
@@ -289,6 +294,49 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
     );
 }
 
+#[test]
+fn a_denoise_binding_follows_its_params() {
+    let name = "a_denoise_binding_follows_its_params";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (_, cam, g, radius) = knot();
+    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let t = SsroTargets::new(&ctx, &up);
+    recorded(&ctx, &pass, &t, &constants(&cam, radius, 2.0));
+    let filter = DenoisePass::new(&ctx.device).unwrap();
+    let graded = target(&ctx, wgpu::TextureFormat::R32Float);
+    let (vis_view, graded_view) = (view(&t.out), view(&graded));
+    let filtered = |p: &DenoiseParams| {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        filter
+            .record(&ctx.device, &mut enc, &up, &vis_view, &graded_view, p)
+            .unwrap();
+        submit_and_read(&ctx, enc, &graded)
+    };
+    let a = DenoiseParams::default();
+    let b = DenoiseParams {
+        radius_px: 4,
+        sigma_depth: 0.05,
+        ..a
+    };
+    let (fresh_a, fresh_b) = (filtered(&a), filtered(&b));
+    assert!(fresh_a != fresh_b, "the two filters grade alike");
+    let mut binding = filter
+        .bind(&ctx.device, &up, &vis_view, &graded_view, &a)
+        .unwrap();
+    for (p, fresh) in [(&a, &fresh_a), (&b, &fresh_b), (&a, &fresh_a)] {
+        filter.update(&ctx.queue, &mut binding, p);
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        filter.dispatch(&mut enc, &binding);
+        assert!(
+            &submit_and_read(&ctx, enc, &graded) == fresh,
+            "{p:?}: the bound filter differs"
+        );
+    }
+}
+
 /// wgpu's live buffers, bind groups, textures and views on `ctx`'s device.
 fn live(ctx: &GpuContext) -> [isize; 4] {
     let h = ctx.device.get_internal_counters().hal;
@@ -323,10 +371,17 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
     };
     let decode = linear_view();
     let dev = &ctx.device;
+    let filter = DenoisePass::new(dev).unwrap();
+    let graded = target(&ctx, wgpu::TextureFormat::R32Float);
+    let (vis_view, graded_view) = (view(&t.out), view(&graded));
+    let dp = DenoiseParams::default();
     let mut bound = (
         raster.bind(dev, &mesh, &cam, &targets).unwrap(),
         pass.bind(dev, &t.inputs(), &c, &decode).unwrap(),
         shade.bind(dev, &io, &cam, &c).unwrap(),
+        filter
+            .bind(dev, &targets.gbuffer, &vis_view, &graded_view, &dp)
+            .unwrap(),
     );
     if live(&ctx) == [0; 4] {
         // Only a backend that keeps no counters (or wgpu built without them) reads 0 here.
@@ -342,7 +397,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
     }
     // Three frames into one encoder, nothing submitted: whatever a frame makes stays
     // alive in the encoder, so the live counts show it.
-    let frames = |per_call: bool, bound: &mut (_, _, _)| {
+    let frames = |per_call: bool, bound: &mut (_, _, _, _)| {
         let before = live(&ctx);
         let mut enc = dev.create_command_encoder(&Default::default());
         for _ in 0..3 {
@@ -351,14 +406,26 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
                 pass.record(dev, &mut enc, &t.inputs(), &c, &decode)
                     .unwrap();
                 shade.record(dev, &mut enc, &io, &cam, &c).unwrap();
+                filter
+                    .record(
+                        dev,
+                        &mut enc,
+                        &targets.gbuffer,
+                        &vis_view,
+                        &graded_view,
+                        &dp,
+                    )
+                    .unwrap();
             } else {
-                let (r, s, k) = bound;
+                let (r, s, k, d) = bound;
                 raster.update(&ctx.queue, r, &cam).unwrap();
                 pass.update(dev, &ctx.queue, s, &c, &decode).unwrap();
                 shade.update(&ctx.queue, k, &cam, &c).unwrap();
                 raster.draw(&mut enc, r);
                 pass.dispatch(&mut enc, s, None);
                 shade.dispatch(&mut enc, k);
+                filter.update(&ctx.queue, d, &dp);
+                filter.dispatch(&mut enc, d);
             }
         }
         let after = live(&ctx);
@@ -373,7 +440,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
         "{name}: three frames by record made {control:?} (buffers, bind groups, textures, views)"
     );
     assert!(
-        control[0] >= 3 * 5 && control[1] >= 3 * 3 && control[3] > 0,
+        control[0] >= 3 * 6 && control[1] >= 3 * 4 && control[3] > 0,
         "{control:?}"
     );
     let kept = frames(false, &mut bound);
