@@ -6,6 +6,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
 use crate::textures::{texture, write, UploadedGBuffer};
+use crate::uniform::KeptUniform;
 use crate::{GpuContext, Result};
 
 /// One material as the shader reads it (`struct MaterialGpu` in `composite.wgsl`).
@@ -153,15 +154,11 @@ impl CompositePass {
             output,
         ]
         .map(|t| t.create_view(&Default::default()));
-        let (group, buf) = scoped(device, "composite bind group", || {
-            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("composite uniform"),
-                contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            });
+        scoped(device, "composite bind group", || {
+            let uniform = KeptUniform::new(device, "composite uniform", uniform);
             let mut entries = vec![wgpu::BindGroupEntry {
                 binding: 0,
-                resource: buf.as_entire_binding(),
+                resource: uniform.resource(),
             }];
             for (i, v) in views.iter().enumerate().take(5) {
                 entries.push(wgpu::BindGroupEntry {
@@ -182,12 +179,7 @@ impl CompositePass {
                 layout: &self.layout,
                 entries: &entries,
             });
-            (group, buf)
-        })?;
-        Ok(CompositeBinding {
-            group,
-            buf,
-            uniform,
+            CompositeBinding { group, uniform }
         })
     }
 
@@ -200,11 +192,7 @@ impl CompositePass {
         camera: &Camera,
         constants: &SsroConstants,
     ) -> Result<()> {
-        let uniform = self.uniform(camera, constants)?;
-        if bytemuck::bytes_of(&uniform) != bytemuck::bytes_of(&binding.uniform) {
-            queue.write_buffer(&binding.buf, 0, bytemuck::bytes_of(&uniform));
-            binding.uniform = uniform;
-        }
+        binding.uniform.set(queue, self.uniform(camera, constants)?);
         Ok(())
     }
 
@@ -216,7 +204,7 @@ impl CompositePass {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &binding.group, &[]);
-        let c = &binding.uniform.c;
+        let c = &binding.uniform.get().c;
         pass.dispatch_workgroups(c.width.div_ceil(8), c.height.div_ceil(8), 1);
     }
 
@@ -241,7 +229,5 @@ impl CompositePass {
 /// it without making anything.
 pub struct CompositeBinding {
     group: wgpu::BindGroup,
-    buf: wgpu::Buffer,
-    /// What the uniform holds now.
-    uniform: CompositeUniform,
+    uniform: KeptUniform<CompositeUniform>,
 }

@@ -3,10 +3,10 @@
 use bytemuck::{Pod, Zeroable};
 use ssro_core::ssro::{DenoiseParams, VisibilityMap};
 use ssro_core::GBuffer;
-use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
 use crate::textures::{read_texture, texture, write, UploadedGBuffer};
+use crate::uniform::KeptUniform;
 use crate::{GpuContext, Result};
 
 /// `struct DenoiseUniform` in `denoise.wgsl`.
@@ -90,15 +90,11 @@ impl DenoisePass {
         let d = gbuffer.depth.create_view(&Default::default());
         let n = gbuffer.normal.create_view(&Default::default());
         scoped(device, "denoise bind group", || {
-            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("denoise uniform"),
-                contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            });
+            let uniform = KeptUniform::new(device, "denoise uniform", uniform);
             let entries = [
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: buf.as_entire_binding(),
+                    resource: uniform.resource(),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -122,11 +118,7 @@ impl DenoisePass {
                 layout: &self.layout,
                 entries: &entries,
             });
-            DenoiseBinding {
-                group,
-                buf,
-                uniform,
-            }
+            DenoiseBinding { group, uniform }
         })
     }
 
@@ -138,12 +130,9 @@ impl DenoisePass {
         binding: &mut DenoiseBinding,
         params: &DenoiseParams,
     ) {
-        let u = &binding.uniform;
+        let u = binding.uniform.get();
         let uniform = DenoiseUniform::new(u.width, u.height, params);
-        if uniform != binding.uniform {
-            queue.write_buffer(&binding.buf, 0, bytemuck::bytes_of(&uniform));
-            binding.uniform = uniform;
-        }
+        binding.uniform.set(queue, uniform);
     }
 
     /// Records `binding`'s filter into `encoder`, making no resource.
@@ -154,7 +143,7 @@ impl DenoisePass {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &binding.group, &[]);
-        let u = &binding.uniform;
+        let u = binding.uniform.get();
         pass.dispatch_workgroups(u.width.div_ceil(8), u.height.div_ceil(8), 1);
     }
 }
@@ -178,9 +167,7 @@ impl DenoiseUniform {
 /// it without making anything.
 pub struct DenoiseBinding {
     group: wgpu::BindGroup,
-    buf: wgpu::Buffer,
-    /// What the uniform holds now.
-    uniform: DenoiseUniform,
+    uniform: KeptUniform<DenoiseUniform>,
 }
 
 /// Runs the GPU denoise on a CPU G-buffer and visibility map and reads the graded result.

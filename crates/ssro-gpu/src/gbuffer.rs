@@ -6,6 +6,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
 use crate::textures::{texture, UploadedGBuffer};
+use crate::uniform::KeptUniform;
 use crate::{GpuContext, GpuError, Result};
 
 #[repr(C)]
@@ -481,19 +482,15 @@ impl GBufferPass {
         };
         let views = [depth, normal, &g.material, &targets.zbuffer].map(view);
         // One uniform buffer serves both passes.
-        let (group, buf) = scoped(device, "gbuffer bind group", || {
-            let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("gbuffer uniform"),
-                contents: bytemuck::bytes_of(&uniform),
-                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            });
+        let (group, uniform) = scoped(device, "gbuffer bind group", || {
+            let uniform = KeptUniform::new(device, "gbuffer uniform", uniform);
             let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("gbuffer"),
                 layout: &self.layout,
                 entries: &[
                     wgpu::BindGroupEntry {
                         binding: 0,
-                        resource: buf.as_entire_binding(),
+                        resource: uniform.resource(),
                     },
                     wgpu::BindGroupEntry {
                         binding: 1,
@@ -501,7 +498,7 @@ impl GBufferPass {
                     },
                 ],
             });
-            (group, buf)
+            (group, uniform)
         })?;
         let peel = match (depth2, &targets.zbuffer2) {
             (Some(d2), Some(z2)) => {
@@ -511,7 +508,7 @@ impl GBufferPass {
                     "gbuffer peel bind group",
                     &self.peel_layout,
                     [
-                        (0, buf.as_entire_binding()),
+                        (0, uniform.resource()),
                         (
                             self.formats().first_layer_binding(),
                             wgpu::BindingResource::TextureView(&view(depth)),
@@ -546,8 +543,7 @@ impl GBufferPass {
             }
         }
         Ok(GBufferBinding {
-            uniform: buf,
-            camera: uniform,
+            uniform,
             group,
             vertices: mesh.vertices.clone(),
             vertex_count: mesh.vertex_count,
@@ -566,11 +562,7 @@ impl GBufferPass {
         binding: &mut GBufferBinding,
         camera: &Camera,
     ) -> Result<()> {
-        let uniform = GBufferUniform::new(camera)?;
-        if bytemuck::bytes_of(&uniform) != bytemuck::bytes_of(&binding.camera) {
-            queue.write_buffer(&binding.uniform, 0, bytemuck::bytes_of(&uniform));
-            binding.camera = uniform;
-        }
+        binding.uniform.set(queue, GBufferUniform::new(camera)?);
         Ok(())
     }
 
@@ -666,9 +658,8 @@ impl GBufferUniform {
 /// camera's uniform, the targets' views and the bind groups. [`GBufferPass::draw`]
 /// records it without making anything.
 pub struct GBufferBinding {
-    uniform: wgpu::Buffer,
-    /// What the uniform holds now.
-    camera: GBufferUniform,
+    /// The camera's view and projection, which both passes read.
+    uniform: KeptUniform<GBufferUniform>,
     group: wgpu::BindGroup,
     vertices: wgpu::Buffer,
     vertex_count: u32,

@@ -32,6 +32,7 @@ pub mod shaders;
 mod ssro;
 pub mod testing;
 mod textures;
+mod uniform;
 
 pub use composite::{CompositeBinding, CompositeInputs, CompositePass};
 pub use context::GpuContext;

@@ -4,10 +4,10 @@ use bytemuck::{Pod, Zeroable};
 use glam::Mat3;
 use ssro_core::ssro::{Visibility, VisibilityMap};
 use ssro_core::{GBuffer, SsroConstants};
-use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
 use crate::textures::{read_texture, texture, UploadedGBuffer};
+use crate::uniform::KeptUniform;
 use crate::{GpuContext, GpuError, Result};
 
 /// How the depth texture given to [`SsroPass::record`] encodes depth.
@@ -346,27 +346,17 @@ impl SsroPass {
             inputs.depth2.unwrap_or(&self.no_layer2).clone(),
         ];
         scoped(device, "ssro bind group", || {
-            let uniform = |label, contents| {
-                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents,
-                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-                })
+            let uniforms = SsroUniforms {
+                constants: KeptUniform::new(device, "ssro constants", *constants),
+                decode: KeptUniform::new(device, "ssro input decode", *decode),
+                skip: KeptUniform::new(device, "ssro skip tiles", plan.skip),
             };
-            let uniforms = [
-                uniform("ssro constants", bytemuck::bytes_of(constants)),
-                uniform("ssro input decode", bytemuck::bytes_of(decode)),
-                uniform("ssro skip tiles", bytemuck::bytes_of(&plan.skip)),
-            ];
             SsroBinding {
                 bind_group: self.bind_group(device, &uniforms, &tiles, &views),
                 uniforms,
                 tiles,
                 views,
                 has_depth2: inputs.depth2.is_some(),
-                constants: *constants,
-                decode: *decode,
-                skip: plan.skip,
             }
         })
     }
@@ -386,7 +376,7 @@ impl SsroPass {
         constants: &SsroConstants,
         decode: &InputDecode,
     ) -> Result<()> {
-        let (w, h) = (binding.constants.width, binding.constants.height);
+        let (w, h) = (binding.constants().width, binding.constants().height);
         if (constants.width, constants.height) != (w, h) {
             return Err(ssro_core::Error::SizeMismatch(format!(
                 "the binding's textures are {w}x{h} but the SSRO constants describe {}x{}",
@@ -401,28 +391,10 @@ impl SsroPass {
                 self.bind_group(device, &binding.uniforms, &binding.tiles, &binding.views)
             })?;
         }
-        let write = |buf: &wgpu::Buffer, old: &[u8], new: &[u8]| {
-            if old != new {
-                queue.write_buffer(buf, 0, new);
-            }
-        };
-        let [constants_buf, decode_buf, skip_buf] = &binding.uniforms;
-        write(
-            constants_buf,
-            bytemuck::bytes_of(&binding.constants),
-            bytemuck::bytes_of(constants),
-        );
-        write(
-            decode_buf,
-            bytemuck::bytes_of(&binding.decode),
-            bytemuck::bytes_of(decode),
-        );
-        write(
-            skip_buf,
-            bytemuck::bytes_of(&binding.skip),
-            bytemuck::bytes_of(&plan.skip),
-        );
-        (binding.constants, binding.decode, binding.skip) = (*constants, *decode, plan.skip);
+        let u = &mut binding.uniforms;
+        u.constants.set(queue, *constants);
+        u.decode.set(queue, *decode);
+        u.skip.set(queue, plan.skip);
         Ok(())
     }
 
@@ -436,7 +408,7 @@ impl SsroPass {
         binding: &SsroBinding,
         timestamps: Option<wgpu::ComputePassTimestampWrites>,
     ) {
-        let (skip, constants) = (&binding.skip, &binding.constants);
+        let (skip, constants) = (binding.uniforms.skip.get(), binding.constants());
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("ssro"),
             timestamp_writes: timestamps,
@@ -519,30 +491,29 @@ impl SsroPass {
         Ok(cached.clone().expect("just made"))
     }
 
-    /// The bind group of a binding's uniforms (constants, decode, skip), tiles and views
-    /// (depth, normal, output, second layer).
+    /// The bind group of a binding's uniforms, tiles and views (depth, normal, output,
+    /// second layer).
     fn bind_group(
         &self,
         device: &wgpu::Device,
-        uniforms: &[wgpu::Buffer; 3],
+        uniforms: &SsroUniforms,
         tiles: &wgpu::Buffer,
         views: &[wgpu::TextureView; 4],
     ) -> wgpu::BindGroup {
-        let [constants, decode, skip] = uniforms;
         let [depth, normal, output, depth2] = views;
         let view = wgpu::BindingResource::TextureView;
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("ssro"),
             layout: &self.layout,
             entries: &[
-                (0, constants.as_entire_binding()),
-                (1, decode.as_entire_binding()),
+                (0, uniforms.constants.resource()),
+                (1, uniforms.decode.resource()),
                 (2, view(depth)),
                 (3, view(normal)),
                 (4, view(output)),
                 (5, view(depth2)),
                 (6, tiles.as_entire_binding()),
-                (7, skip.as_entire_binding()),
+                (7, uniforms.skip.resource()),
             ]
             .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource }),
         })
@@ -561,22 +532,24 @@ struct SkipPlan {
 /// that made it, and holds its textures' views (so keeps them alive).
 pub struct SsroBinding {
     bind_group: wgpu::BindGroup,
-    /// The constants, the input decode and the skip tiles' uniform.
-    uniforms: [wgpu::Buffer; 3],
+    uniforms: SsroUniforms,
     tiles: wgpu::Buffer,
     /// Depth, normal, output and second layer (the pass's placeholder where none).
     views: [wgpu::TextureView; 4],
     has_depth2: bool,
-    /// What the uniforms hold now.
-    constants: SsroConstants,
-    decode: InputDecode,
-    skip: SkipTiles,
+}
+
+/// The uniforms of one dispatch.
+struct SsroUniforms {
+    constants: KeptUniform<SsroConstants>,
+    decode: KeptUniform<InputDecode>,
+    skip: KeptUniform<SkipTiles>,
 }
 
 impl SsroBinding {
     /// The constants the uniforms hold.
     pub fn constants(&self) -> &SsroConstants {
-        &self.constants
+        self.uniforms.constants.get()
     }
 }
 

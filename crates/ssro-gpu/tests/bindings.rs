@@ -95,6 +95,16 @@ fn linear_view() -> InputDecode {
     .unwrap()
 }
 
+/// The knot's CPU G-buffer uploaded, with its camera and radius, an SSRO pass and its
+/// targets on that G-buffer.
+fn knot_on_gpu(ctx: &GpuContext) -> (Camera, f32, UploadedGBuffer, SsroPass, SsroTargets) {
+    let (_, cam, g, radius) = knot();
+    let up = UploadedGBuffer::upload(ctx, &g).unwrap();
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let t = SsroTargets::new(ctx, &up);
+    (cam, radius, up, pass, t)
+}
+
 /// The visibility a fresh `record` writes with `c`.
 fn recorded(ctx: &GpuContext, pass: &SsroPass, t: &SsroTargets, c: &SsroConstants) -> Vec<u8> {
     let decode = linear_view();
@@ -115,10 +125,7 @@ fn an_ssro_binding_gives_what_record_gives_after_every_update() {
     let Some(ctx) = context_or_skip(name) else {
         return;
     };
-    let (_, cam, g, radius) = knot();
-    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
-    let pass = SsroPass::new(&ctx.device).unwrap();
-    let t = SsroTargets::new(&ctx, &up);
+    let (cam, radius, _up, pass, t) = knot_on_gpu(&ctx);
     let decode = linear_view();
     // A long step first, whose min-depth tiles are few, then shorter ones whose tiles
     // outgrow that buffer, a shorter radius, and a repeat that writes nothing.
@@ -300,10 +307,7 @@ fn a_denoise_binding_follows_its_params() {
     let Some(ctx) = context_or_skip(name) else {
         return;
     };
-    let (_, cam, g, radius) = knot();
-    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
-    let pass = SsroPass::new(&ctx.device).unwrap();
-    let t = SsroTargets::new(&ctx, &up);
+    let (cam, radius, up, pass, t) = knot_on_gpu(&ctx);
     recorded(&ctx, &pass, &t, &constants(&cam, radius, 2.0));
     let filter = DenoisePass::new(&ctx.device).unwrap();
     let graded = target(&ctx, wgpu::TextureFormat::R32Float);
