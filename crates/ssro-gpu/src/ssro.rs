@@ -386,10 +386,12 @@ impl SsroPass {
         }
         let plan = self.plan(device, binding.has_depth2, constants)?;
         if binding.tiles.size() < plan.floats * 4 {
-            binding.tiles = self.tiles(device, plan.floats)?;
+            // Both made before either is kept: an error leaves the binding as it was.
+            let tiles = self.tiles(device, plan.floats)?;
             binding.bind_group = scoped(device, "ssro bind group", || {
-                self.bind_group(device, &binding.uniforms, &binding.tiles, &binding.views)
+                self.bind_group(device, &binding.uniforms, &tiles, &binding.views)
             })?;
+            binding.tiles = tiles;
         }
         let u = &mut binding.uniforms;
         u.constants.set(queue, *constants);
