@@ -85,11 +85,22 @@ fn measure(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<Stat> {
 
 /// Runs `f` once to warm up, then `reps` times, keeping the times in ms it reports.
 fn reported(reps: usize, mut f: impl FnMut() -> Result<f64>) -> Result<Stat> {
+    let [t] = reported_each(reps, || Ok([f()?]))?;
+    Ok(t)
+}
+
+/// [`reported`] for `f` reporting `N` times each run: a stat of each.
+fn reported_each<const N: usize>(
+    reps: usize,
+    mut f: impl FnMut() -> Result<[f64; N]>,
+) -> Result<[Stat; N]> {
     f()?;
-    let t = (0..reps.max(1))
+    let runs = (0..reps.max(1))
         .map(|_| f())
-        .collect::<Result<Vec<f64>>>()?;
-    Ok(stat(t))
+        .collect::<Result<Vec<[f64; N]>>>()?;
+    Ok(std::array::from_fn(|i| {
+        stat(runs.iter().map(|r| r[i]).collect())
+    }))
 }
 
 /// Runs each of `fs` once to warm up, then `reps` rounds in which each runs once in
@@ -672,15 +683,12 @@ fn row(
             // Frames back to back, one wait after the last: a renderer's throughput.
             // Enough of them to take about 100 ms, 2 at least and 200 at most.
             let count = (100.0 / one.median).ceil().clamp(2.0, 200.0) as u32;
-            let mut recording = vec![];
-            let b2b = reported(n, || {
+            let [b2b, recording] = reported_each(n, || {
                 let b = r.render_back_to_back(&gpu.ctx, cam, k, count)?;
-                recording.push(b.recording_ms);
-                Ok(b.ms)
+                Ok([b.ms, b.recording_ms])
             })?;
             gpu_frame = Some(one);
-            // The first call warmed up, as `reported`'s own first call does.
-            gpu_frame_b2b = Some((b2b, count, stat(recording.split_off(1))));
+            gpu_frame_b2b = Some((b2b, count, recording));
         }
     }
     let px = (w * h) as f64;

@@ -520,14 +520,13 @@ impl GBufferPass {
             _ => None,
         };
         let mut unpack = Vec::new();
-        if let Some(b) = &targets.bits {
+        if let (Some(b), Some(layouts)) = (&targets.bits, &self.unpack) {
             // The bits into the float textures, each pair the same size: depth and the
             // second layer with the one-channel unpack, normal with the four-channel.
             let mut jobs = vec![(&b.depth, &g.depth, 0), (&b.normal, &g.normal, 1)];
             if let (Some(from), Some(to)) = (&b.depth2, &g.depth2) {
                 jobs.push((from, to, 0));
             }
-            let layouts = self.unpack.as_ref().expect("formats checked: Bits");
             for (from, to, which) in jobs {
                 let out = [1, 2][which];
                 let group = two_entry_group(

@@ -287,12 +287,12 @@ impl SsroPass {
 
     /// Records the SSRO dispatch into `encoder`. `constants` (from
     /// [`SsroConstants::new`]) fixes the image size; the textures in `inputs` must have
-    /// that size. The per-dispatch uniforms live in buffers made for this call, so any
-    /// number of dispatches can be recorded before one submit.
+    /// that size.
     ///
-    /// This makes three small uniform buffers and a bind group each call. A renderer that
-    /// dispatches on the same textures every frame makes them once with
-    /// [`SsroPass::bind`] and records with [`SsroPass::dispatch`], which makes nothing.
+    /// Each call makes its own three small uniform buffers and bind group, so any number
+    /// of dispatches can be recorded before one submit. A renderer that dispatches on the
+    /// same textures every frame makes them once with [`SsroPass::bind`] and records with
+    /// [`SsroPass::dispatch`], which makes nothing.
     pub fn record(
         &self,
         device: &wgpu::Device,

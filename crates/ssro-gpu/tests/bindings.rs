@@ -71,7 +71,7 @@ struct SsroTargets {
 impl SsroTargets {
     fn new(ctx: &GpuContext, up: &UploadedGBuffer) -> Self {
         let out = target(ctx, ssro_gpu::VISIBILITY_FORMAT);
-        let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
+        let views = [&up.depth, &up.normal, &out].map(view);
         SsroTargets { views, out }
     }
 
@@ -95,14 +95,12 @@ fn linear_view() -> InputDecode {
     .unwrap()
 }
 
-/// The knot's CPU G-buffer uploaded, with its camera and radius, an SSRO pass and its
-/// targets on that G-buffer.
-fn knot_on_gpu(ctx: &GpuContext) -> (Camera, f32, UploadedGBuffer, SsroPass, SsroTargets) {
-    let (_, cam, g, radius) = knot();
-    let up = UploadedGBuffer::upload(ctx, &g).unwrap();
+/// A CPU G-buffer uploaded, with an SSRO pass and its targets on it.
+fn on_gpu(ctx: &GpuContext, g: &GBuffer) -> (UploadedGBuffer, SsroPass, SsroTargets) {
+    let up = UploadedGBuffer::upload(ctx, g).unwrap();
     let pass = SsroPass::new(&ctx.device).unwrap();
     let t = SsroTargets::new(ctx, &up);
-    (cam, radius, up, pass, t)
+    (up, pass, t)
 }
 
 /// The visibility a fresh `record` writes with `c`.
@@ -125,7 +123,8 @@ fn an_ssro_binding_gives_what_record_gives_after_every_update() {
     let Some(ctx) = context_or_skip(name) else {
         return;
     };
-    let (cam, radius, _up, pass, t) = knot_on_gpu(&ctx);
+    let (_, cam, g, radius) = knot();
+    let (_up, pass, t) = on_gpu(&ctx, &g);
     let decode = linear_view();
     // A long step first, whose min-depth tiles are few, then shorter ones whose tiles
     // outgrow that buffer, a shorter radius, and a repeat that writes nothing.
@@ -257,9 +256,7 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
     // The composite of the CPU G-buffer and its visibility.
     let env = builtin::sky(64, 32).unwrap();
     let shade = CompositePass::new(&ctx, &env, env.irradiance_sh9(), &scene.materials).unwrap();
-    let up = UploadedGBuffer::upload(&ctx, &g).unwrap();
-    let pass = SsroPass::new(&ctx.device).unwrap();
-    let t = SsroTargets::new(&ctx, &up);
+    let (up, pass, t) = on_gpu(&ctx, &g);
     recorded(&ctx, &pass, &t, &c);
     let color = target(&ctx, wgpu::TextureFormat::Rgba32Float);
     let io = CompositeInputs {
@@ -307,7 +304,8 @@ fn a_denoise_binding_follows_its_params() {
     let Some(ctx) = context_or_skip(name) else {
         return;
     };
-    let (cam, radius, up, pass, t) = knot_on_gpu(&ctx);
+    let (_, cam, g, radius) = knot();
+    let (up, pass, t) = on_gpu(&ctx, &g);
     recorded(&ctx, &pass, &t, &constants(&cam, radius, 2.0));
     let filter = DenoisePass::new(&ctx.device).unwrap();
     let graded = target(&ctx, wgpu::TextureFormat::R32Float);
