@@ -18,7 +18,8 @@
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
 //!
 //! [`GpuContext`] makes a headless device on any adapter (honouring `WGPU_BACKEND` and
-//! `WGPU_ADAPTER_NAME`); [`Renderer`] runs a whole frame and reads the results back;
+//! `WGPU_ADAPTER_NAME`); [`Renderer`] runs a whole frame and reads the results back, or
+//! records it every frame into your encoder from a [`FrameBinding`] made once;
 //! [`upload_gbuffer`] and [`ssro_on_gbuffer`] feed a CPU G-buffer to the GPU pass.
 
 mod composite;
@@ -39,7 +40,7 @@ pub use context::GpuContext;
 pub use denoise::{denoise_on_gbuffer, DenoiseBinding, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
 pub use gbuffer::{GBufferBinding, GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
-pub use renderer::{BackToBack, Frame, FrameTimings, Renderer};
+pub use renderer::{BackToBack, Frame, FrameBinding, FrameTimings, Renderer};
 pub use ssro::{
     ssro_on_gbuffer, upload_gbuffer, DepthInput, InputDecode, NormalInput, SsroBinding, SsroInputs,
     SsroPass, SPARSE_STRIDE, VISIBILITY_FORMAT,

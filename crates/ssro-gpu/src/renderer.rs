@@ -9,8 +9,9 @@ use ssro_core::{Camera, EnvMap, GBuffer, Scene, SsroConstants};
 use crate::ssro::{read_visibility, visibility_texture};
 use crate::textures::{read_texture, texture};
 use crate::{
-    CompositeInputs, CompositePass, DepthInput, GBufferPass, GBufferTargets, GpuContext, GpuMesh,
-    InputDecode, NormalInput, Result, SsroInputs, SsroPass,
+    CompositeBinding, CompositeInputs, CompositePass, DepthInput, GBufferBinding, GBufferPass,
+    GBufferTargets, GpuContext, GpuMesh, InputDecode, NormalInput, Result, SsroBinding, SsroInputs,
+    SsroPass,
 };
 
 /// Wall times of one frame's stages in milliseconds, each fenced (submit and wait).
@@ -89,10 +90,10 @@ impl Renderer {
     /// GPU runs the one before (1000 over it is its frames per second), where
     /// [`Renderer::render_timed`] gives one frame's latency, a wait included.
     ///
-    /// As a renderer does, it makes the targets and the passes' bindings once, before
-    /// the clock starts; each frame then updates the bindings (the camera does not move,
-    /// so nothing is written) and records from them, making no wgpu resource. That CPU
-    /// work is timed, as it is part of a renderer's frame, and is also returned alone.
+    /// As a renderer does, it makes the frame's [`FrameBinding`] once, before the clock
+    /// starts; each frame then updates it (the camera does not move, so nothing is
+    /// written) and draws from it, making no wgpu resource. That CPU work is timed, as it
+    /// is part of a renderer's frame, and is also returned alone.
     pub fn render_back_to_back(
         &self,
         ctx: &GpuContext,
@@ -103,52 +104,17 @@ impl Renderer {
         if frames == 0 {
             return Err(ssro_core::Error::param("frames", "0: time at least one frame").into());
         }
-        let dev = &ctx.device;
-        let (targets, vis, color) = frame_targets(
-            ctx,
-            camera,
-            constants,
-            constants.layer2 != 0,
-            wgpu::TextureUsages::empty(),
-        )?;
-        let g = &targets.gbuffer;
-        let views = [&g.depth, &g.normal, &vis].map(|t| t.create_view(&Default::default()));
-        let d2 = g
-            .depth2
-            .as_ref()
-            .map(|t| t.create_view(&Default::default()));
-        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
-        let inputs = SsroInputs {
-            depth: &views[0],
-            normal: &views[1],
-            output: &views[2],
-            depth2: d2.as_ref(),
-        };
-        let io = CompositeInputs {
-            gbuffer: g,
-            visibility: &vis,
-            output: &color,
-        };
-        // A renderer's resources for its targets, made once.
-        let mut raster = self.gbuffer.bind(dev, &self.mesh, camera, &targets)?;
-        let mut ssro = self.ssro.bind(dev, &inputs, constants, &decode)?;
-        let mut shade = self.composite.bind(dev, &io, camera, constants)?;
+        let layer2 = constants.layer2 != 0;
+        let mut frame = self.bind(ctx, camera, constants, layer2, wgpu::TextureUsages::empty())?;
         // Everything the previous frames left queued is done before the clock starts.
         ctx.wait()?;
         let t = Instant::now();
         let mut recording = 0.0;
         for _ in 0..frames {
             let r = Instant::now();
-            // A frame's uniforms (written only where they changed), then its passes.
-            self.gbuffer.update(&ctx.queue, &mut raster, camera)?;
-            self.ssro
-                .update(dev, &ctx.queue, &mut ssro, constants, &decode)?;
-            self.composite
-                .update(&ctx.queue, &mut shade, camera, constants)?;
-            let mut enc = dev.create_command_encoder(&Default::default());
-            self.gbuffer.draw(&mut enc, &raster);
-            self.ssro.dispatch(&mut enc, &ssro, None);
-            self.composite.dispatch(&mut enc, &shade);
+            self.update(ctx, &mut frame, camera, constants)?;
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            self.draw(&mut enc, &frame);
             let commands = enc.finish();
             recording += r.elapsed().as_secs_f64();
             ctx.queue.submit([commands]);
@@ -181,61 +147,32 @@ impl Renderer {
         constants: &SsroConstants,
         second_layer: bool,
     ) -> Result<Frame> {
-        let dev = &ctx.device;
-        let (targets, vis, color) = frame_targets(
+        let frame = self.bind(
             ctx,
             camera,
             constants,
             second_layer,
             wgpu::TextureUsages::COPY_SRC,
         )?;
-        let mut timings = FrameTimings::default();
-        let stage = |f: &mut dyn FnMut(&mut wgpu::CommandEncoder) -> Result<()>| -> Result<f64> {
+        // Each pass submitted and waited for on its own, for its wall time.
+        let stage = |f: &dyn Fn(&mut wgpu::CommandEncoder)| -> Result<f64> {
             let t = Instant::now();
-            let mut enc = dev.create_command_encoder(&Default::default());
-            f(&mut enc)?;
+            let mut enc = ctx.device.create_command_encoder(&Default::default());
+            f(&mut enc);
             ctx.queue.submit([enc.finish()]);
             ctx.wait()?;
             Ok(t.elapsed().as_secs_f64() * 1e3)
         };
-        timings.gbuffer =
-            stage(&mut |enc| self.gbuffer.record(dev, enc, &self.mesh, camera, &targets))?;
-        let g = &targets.gbuffer;
-        let (dv, nv, ov) = (
-            g.depth.create_view(&Default::default()),
-            g.normal.create_view(&Default::default()),
-            vis.create_view(&Default::default()),
-        );
-        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
-        let d2v = g
-            .depth2
-            .as_ref()
-            .map(|t| t.create_view(&Default::default()));
-        timings.ssro = stage(&mut |enc| {
-            self.ssro.record(
-                dev,
-                enc,
-                &SsroInputs {
-                    depth: &dv,
-                    normal: &nv,
-                    output: &ov,
-                    depth2: d2v.as_ref(),
-                },
-                constants,
-                &decode,
-            )
-        })?;
-        let io = CompositeInputs {
-            gbuffer: g,
-            visibility: &vis,
-            output: &color,
+        let timings = FrameTimings {
+            gbuffer: stage(&|enc| self.gbuffer.draw(enc, &frame.raster))?,
+            ssro: stage(&|enc| self.ssro.dispatch(enc, &frame.ssro, None))?,
+            composite: stage(&|enc| self.composite.dispatch(enc, &frame.shade))?,
         };
-        timings.composite =
-            stage(&mut |enc| self.composite.record(dev, enc, &io, camera, constants))?;
-        let rgba: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&read_texture(ctx, &color, 16)?);
+        let rgba: Vec<[f32; 4]> =
+            bytemuck::pod_collect_to_vec(&read_texture(ctx, &frame.color, 16)?);
         Ok(Frame {
-            gbuffer: g.download(ctx)?,
-            visibility: read_visibility(ctx, &vis)?,
+            gbuffer: frame.targets.gbuffer.download(ctx)?,
+            visibility: read_visibility(ctx, &frame.visibility)?,
             color: rgba
                 .into_iter()
                 .map(|c| Vec3::new(c[0], c[1], c[2]))
@@ -243,6 +180,138 @@ impl Renderer {
             timings,
         })
     }
+
+    /// Makes a frame's targets and the three passes' bindings on them, for `camera` and
+    /// `constants` (whose sizes must agree), once: a renderer then moves the camera with
+    /// [`Renderer::update`] and records each frame with [`Renderer::draw`], which makes
+    /// nothing. The second depth layer is peeled where `second_layer` is set (the SSRO
+    /// pass reads it where the constants use it, and then it must be set); the colour
+    /// target has `color_usage` beside its storage use, for example `TEXTURE_BINDING` to
+    /// sample it or `COPY_SRC` to copy it.
+    pub fn bind(
+        &self,
+        ctx: &GpuContext,
+        camera: &Camera,
+        constants: &SsroConstants,
+        second_layer: bool,
+        color_usage: wgpu::TextureUsages,
+    ) -> Result<FrameBinding> {
+        let dev = &ctx.device;
+        let (targets, visibility, color) =
+            frame_targets(ctx, camera, constants, second_layer, color_usage)?;
+        let g = &targets.gbuffer;
+        let views = [&g.depth, &g.normal, &visibility].map(|t| t.create_view(&Default::default()));
+        let d2 = g
+            .depth2
+            .as_ref()
+            .map(|t| t.create_view(&Default::default()));
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        let inputs = SsroInputs {
+            depth: &views[0],
+            normal: &views[1],
+            output: &views[2],
+            depth2: d2.as_ref(),
+        };
+        let io = CompositeInputs {
+            gbuffer: g,
+            visibility: &visibility,
+            output: &color,
+        };
+        let raster = self.gbuffer.bind(dev, &self.mesh, camera, &targets)?;
+        let ssro = self.ssro.bind(dev, &inputs, constants, &decode)?;
+        let shade = self.composite.bind(dev, &io, camera, constants)?;
+        Ok(FrameBinding {
+            raster,
+            ssro,
+            shade,
+            decode,
+            targets,
+            visibility,
+            color,
+        })
+    }
+
+    /// Brings `frame` to this frame's `camera` and `constants`, writing only the uniforms
+    /// that changed (with `Queue::write_buffer`): a frame whose camera and constants did
+    /// not change writes nothing. Their size must be the binding's. All of it is checked
+    /// before anything is written, so an error leaves `frame` as it was.
+    pub fn update(
+        &self,
+        ctx: &GpuContext,
+        frame: &mut FrameBinding,
+        camera: &Camera,
+        constants: &SsroConstants,
+    ) -> Result<()> {
+        check_sizes(camera, constants)?;
+        // The SSRO update checks its constants against its binding before it writes;
+        // the other two can fail only on the camera, checked above.
+        self.ssro.update(
+            &ctx.device,
+            &ctx.queue,
+            &mut frame.ssro,
+            constants,
+            &frame.decode,
+        )?;
+        self.gbuffer.update(&ctx.queue, &mut frame.raster, camera)?;
+        self.composite
+            .update(&ctx.queue, &mut frame.shade, camera, constants)
+    }
+
+    /// Records `frame`'s three passes (G-buffer, SSRO, composite) into `encoder`, making
+    /// no resource. Submitted, they leave the frame's colour in [`FrameBinding::color`].
+    pub fn draw(&self, encoder: &mut wgpu::CommandEncoder, frame: &FrameBinding) {
+        self.gbuffer.draw(encoder, &frame.raster);
+        self.ssro.dispatch(encoder, &frame.ssro, None);
+        self.composite.dispatch(encoder, &frame.shade);
+    }
+}
+
+/// A whole frame's GPU resources, kept from frame to frame ([`Renderer::bind`]): the
+/// G-buffer, visibility and colour targets, and the three passes' bindings on them.
+/// [`Renderer::draw`] records it without making anything. It belongs to the renderer
+/// that made it.
+pub struct FrameBinding {
+    raster: GBufferBinding,
+    ssro: SsroBinding,
+    shade: CompositeBinding,
+    decode: InputDecode,
+    targets: GBufferTargets,
+    visibility: wgpu::Texture,
+    color: wgpu::Texture,
+}
+
+impl FrameBinding {
+    /// The G-buffer the raster writes (linear depth, view-space normal, material).
+    pub fn gbuffer(&self) -> &GBufferTargets {
+        &self.targets
+    }
+
+    /// The SSRO pass's visibility ([`crate::VISIBILITY_FORMAT`]).
+    pub fn visibility(&self) -> &wgpu::Texture {
+        &self.visibility
+    }
+
+    /// The composite's linear RGB (`Rgba32Float`, alpha unused).
+    pub fn color(&self) -> &wgpu::Texture {
+        &self.color
+    }
+
+    /// The SSRO constants its uniforms hold.
+    pub fn constants(&self) -> &SsroConstants {
+        self.ssro.constants()
+    }
+}
+
+/// A `camera` that can be rendered, of the `constants`' size.
+fn check_sizes(camera: &Camera, constants: &SsroConstants) -> Result<()> {
+    camera.validate()?;
+    if (camera.width, camera.height) != (constants.width, constants.height) {
+        return Err(ssro_core::Error::SizeMismatch(
+            "camera and SSRO constants sizes differ".into(),
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// A frame's targets (G-buffer, visibility, colour, `color_usage` added to the colour's
@@ -254,14 +323,8 @@ fn frame_targets(
     second_layer: bool,
     color_usage: wgpu::TextureUsages,
 ) -> Result<(GBufferTargets, wgpu::Texture, wgpu::Texture)> {
-    camera.validate()?;
+    check_sizes(camera, constants)?;
     let (w, h) = (camera.width, camera.height);
-    if (w, h) != (constants.width, constants.height) {
-        return Err(ssro_core::Error::SizeMismatch(
-            "camera and SSRO constants sizes differ".into(),
-        )
-        .into());
-    }
     let targets = GBufferTargets::with_layers(ctx, w, h, second_layer);
     let vis = visibility_texture(ctx, w, h);
     let color = texture(

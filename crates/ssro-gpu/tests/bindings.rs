@@ -7,7 +7,7 @@ use ssro_core::{builtin, Camera, GBuffer, SsroConstants, SsroParams};
 use ssro_gpu::testing::context_or_skip;
 use ssro_gpu::{
     CompositeInputs, CompositePass, DenoisePass, GBufferPass, GBufferTargets, GpuContext, GpuError,
-    GpuMesh, InputDecode, SsroInputs, SsroPass, UploadedGBuffer,
+    GpuMesh, InputDecode, Renderer, SsroInputs, SsroPass, UploadedGBuffer,
 };
 
 const W: u32 = 160;
@@ -339,6 +339,91 @@ fn a_denoise_binding_follows_its_params() {
     }
 }
 
+#[test]
+fn a_frame_binding_draws_what_render_reads_back() {
+    let name = "a_frame_binding_draws_what_render_reads_back";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (scene, a, _, radius) = knot();
+    let env = builtin::sky(64, 32).unwrap();
+    let r = Renderer::new(&ctx, &scene, &env).unwrap();
+    let b = Camera {
+        eye: a.eye + glam::Vec3::new(0.6, 0.3, 0.0),
+        ..a
+    };
+    // Step 1 needs more min-depth tiles than step 2's binding holds.
+    let (c, fine) = (constants(&a, radius, 2.0), constants(&a, radius, 1.0));
+    let bits = |rgb: &mut dyn Iterator<Item = f32>| rgb.map(f32::to_bits).collect::<Vec<u32>>();
+    let rendered = |cam: &Camera, k: &SsroConstants| {
+        let f = r.render(&ctx, cam, k).unwrap();
+        bits(&mut f.color.iter().flat_map(|c| c.to_array()))
+    };
+    let fresh = [rendered(&a, &c), rendered(&b, &c), rendered(&a, &fine)];
+    assert!(
+        fresh[0] != fresh[1] && fresh[0] != fresh[2],
+        "the frames look alike"
+    );
+    let mut frame = r
+        .bind(&ctx, &a, &c, false, wgpu::TextureUsages::COPY_SRC)
+        .unwrap();
+    let drawn = |frame: &ssro_gpu::FrameBinding| {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        r.draw(&mut enc, frame);
+        let rgba: Vec<f32> =
+            bytemuck::pod_collect_to_vec(&submit_and_read(&ctx, enc, frame.color()));
+        bits(&mut rgba.chunks(4).flat_map(|p| p[..3].to_vec()))
+    };
+    for (i, (cam, k, want)) in [
+        (&a, &c, 0),
+        (&b, &c, 1),
+        (&b, &c, 1),
+        (&a, &fine, 2),
+        (&a, &c, 0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        r.update(&ctx, &mut frame, cam, k).unwrap();
+        assert!(
+            drawn(&frame) == fresh[want],
+            "frame {i}: the bound frame differs from render's"
+        );
+    }
+    // What the binding cannot take is an error, and it goes on drawing `a` with `c`.
+    let bad = Camera {
+        eye: glam::Vec3::NAN,
+        ..a
+    };
+    let e = r.update(&ctx, &mut frame, &bad, &c).unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
+        "{e}"
+    );
+    let small = Camera {
+        width: W / 2,
+        height: H / 2,
+        ..b
+    };
+    let e = r
+        .update(&ctx, &mut frame, &small, &constants(&small, radius, 1.0))
+        .unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
+        "{e}"
+    );
+    let e = r.update(&ctx, &mut frame, &small, &c).unwrap_err();
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
+        "{e}"
+    );
+    assert!(
+        drawn(&frame) == fresh[0],
+        "a refused update changed the binding"
+    );
+    assert_eq!(frame.constants(), &c);
+}
+
 /// wgpu's live buffers, bind groups, textures and views on `ctx`'s device.
 fn live(ctx: &GpuContext) -> [isize; 4] {
     let h = ctx.device.get_internal_counters().hal;
@@ -377,6 +462,10 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
     let graded = target(&ctx, wgpu::TextureFormat::R32Float);
     let (vis_view, graded_view) = (view(&t.out), view(&graded));
     let dp = DenoiseParams::default();
+    let whole = Renderer::new(&ctx, &scene, &env).unwrap();
+    let mut frame = whole
+        .bind(&ctx, &cam, &c, false, wgpu::TextureUsages::empty())
+        .unwrap();
     let mut bound = (
         raster.bind(dev, &mesh, &cam, &targets).unwrap(),
         pass.bind(dev, &t.inputs(), &c, &decode).unwrap(),
@@ -399,7 +488,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
     }
     // Three frames into one encoder, nothing submitted: whatever a frame makes stays
     // alive in the encoder, so the live counts show it.
-    let frames = |per_call: bool, bound: &mut (_, _, _, _)| {
+    let mut frames = |per_call: bool, bound: &mut (_, _, _, _)| {
         let before = live(&ctx);
         let mut enc = dev.create_command_encoder(&Default::default());
         for _ in 0..3 {
@@ -428,6 +517,9 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
                 shade.dispatch(&mut enc, k);
                 filter.update(&ctx.queue, d, &dp);
                 filter.dispatch(&mut enc, d);
+                // And a whole frame from the renderer's binding.
+                whole.update(&ctx, &mut frame, &cam, &c).unwrap();
+                whole.draw(&mut enc, &frame);
             }
         }
         let after = live(&ctx);
