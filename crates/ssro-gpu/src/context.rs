@@ -24,6 +24,28 @@ impl GpuContext {
     /// its name; otherwise the highest-performance adapter wins (a real GPU over Mesa's
     /// lavapipe/llvmpipe). No adapter is an error, not a panic.
     pub fn new() -> Result<Self> {
+        let adapter = Self::adapter_from_env()?;
+        // Timestamps for the benchmark; adapter-specific format features so that GL
+        // adapters can render to float targets where their driver allows it.
+        let features = adapter.features()
+            & (wgpu::Features::TIMESTAMP_QUERY
+                | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("ssro"),
+            required_features: features,
+            required_limits: wgpu::Limits::default().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| GpuError::Device {
+            adapter: adapter.get_info().name,
+            message: e.to_string(),
+        })?;
+        Ok(Self::from_device(&adapter, device, queue))
+    }
+
+    /// The adapter [`GpuContext::new`] chooses, by the same rules, for making a device
+    /// of your own (then [`GpuContext::from_device`]).
+    pub fn adapter_from_env() -> Result<wgpu::Adapter> {
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         if std::env::var_os("WGPU_BACKEND").is_none() {
             desc.backends = wgpu::Backends::all();
@@ -67,29 +89,22 @@ impl GpuContext {
                     available.join(", ")
                 },
             })?;
-        let info = adapter.get_info();
-        // Timestamps for the benchmark; adapter-specific format features so that GL
-        // adapters can render to float targets where their driver allows it.
-        let features = adapter.features()
-            & (wgpu::Features::TIMESTAMP_QUERY
-                | wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES);
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("ssro"),
-            required_features: features,
-            required_limits: wgpu::Limits::default().using_resolution(adapter.limits()),
-            ..Default::default()
-        }))
-        .map_err(|e| GpuError::Device {
-            adapter: info.name.clone(),
-            message: e.to_string(),
-        })?;
-        Ok(GpuContext {
+        Ok(adapter)
+    }
+
+    /// A context on **your** device (made from `adapter`; wgpu's devices and queues are
+    /// handles, so pass clones) for what takes one: [`crate::Renderer`],
+    /// [`crate::GpuMesh`], [`crate::CompositePass`], [`crate::GBufferTargets`]. It needs
+    /// no optional feature: the G-buffer's formats are those the device can render to
+    /// ([`GBufferFormats::for_device`]), and `features` says what the device enables.
+    pub fn from_device(adapter: &wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Self {
+        GpuContext {
+            gbuffer_formats: GBufferFormats::for_device(adapter, &device),
+            features: device.features(),
+            adapter_info: adapter.get_info(),
             device,
             queue,
-            adapter_info: info,
-            features,
-            gbuffer_formats: GBufferFormats::for_adapter(&adapter),
-        })
+        }
     }
 
     /// `name (backend, device type)`, for reports.

@@ -88,14 +88,34 @@ pub enum GBufferFormats {
 
 impl GBufferFormats {
     /// [`GBufferFormats::Float`] where `adapter` can render to `R32Float` and
-    /// `Rgba32Float`, else [`GBufferFormats::Bits`].
+    /// `Rgba32Float`, else [`GBufferFormats::Bits`]: right for a device that enables
+    /// `TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES` (as [`GpuContext::new`] does where the
+    /// adapter has it); for any other, [`GBufferFormats::for_device`].
     pub fn for_adapter(adapter: &wgpu::Adapter) -> Self {
-        let renders = |f| {
-            adapter
-                .get_texture_format_features(f)
-                .allowed_usages
-                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
-        };
+        Self::rendering(|f| adapter.get_texture_format_features(f).allowed_usages)
+    }
+
+    /// What `device`, made from `adapter`, can render: it may use the adapter's own
+    /// format features only where it enables `TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES`
+    /// or the adapter is below WebGPU's format support (GL), and otherwise WebGPU's
+    /// guaranteed ones, as wgpu itself decides.
+    pub fn for_device(adapter: &wgpu::Adapter, device: &wgpu::Device) -> Self {
+        let features = device.features();
+        let own = features.contains(wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES)
+            || !adapter
+                .get_downlevel_capabilities()
+                .flags
+                .contains(wgpu::DownlevelFlags::WEBGPU_TEXTURE_FORMAT_SUPPORT);
+        if own {
+            Self::for_adapter(adapter)
+        } else {
+            Self::rendering(|f| f.guaranteed_format_features(features).allowed_usages)
+        }
+    }
+
+    /// `Float` where both float formats have `RENDER_ATTACHMENT` in `usages`.
+    fn rendering(usages: impl Fn(wgpu::TextureFormat) -> wgpu::TextureUsages) -> Self {
+        let renders = |f| usages(f).contains(wgpu::TextureUsages::RENDER_ATTACHMENT);
         if renders(wgpu::TextureFormat::R32Float) && renders(wgpu::TextureFormat::Rgba32Float) {
             GBufferFormats::Float
         } else {

@@ -18,9 +18,10 @@
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
 //!
 //! [`GpuContext`] makes a headless device on any adapter (honouring `WGPU_BACKEND` and
-//! `WGPU_ADAPTER_NAME`); [`Renderer`] runs a whole frame and reads the results back, or
-//! records it every frame into your encoder from a [`FrameBinding`] made once;
-//! [`upload_gbuffer`] and [`ssro_on_gbuffer`] feed a CPU G-buffer to the GPU pass.
+//! `WGPU_ADAPTER_NAME`), or wraps yours ([`GpuContext::from_device`]); [`Renderer`] runs
+//! a whole frame and reads the results back, or records it every frame into your encoder
+//! from a [`FrameBinding`] made once; [`upload_gbuffer`] and [`ssro_on_gbuffer`] feed a
+//! CPU G-buffer to the GPU pass.
 
 mod composite;
 mod context;

@@ -547,3 +547,43 @@ fn frames_timed_back_to_back_take_their_arguments_as_errors_not_panics() {
         "{b2b:?}: recording is part of the frame"
     );
 }
+
+#[test]
+fn a_context_on_your_own_device_renders_the_frame_ours_does() {
+    let name = "a_context_on_your_own_device_renders_the_frame_ours_does";
+    let Some(ours) = context_or_skip(name) else {
+        return;
+    };
+    // The same adapter, and a device made as a renderer of its own might: no optional
+    // feature, default limits.
+    let adapter = GpuContext::adapter_from_env().unwrap();
+    assert_eq!(adapter.get_info(), ours.adapter_info);
+    let (device, queue) =
+        pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor::default())).unwrap();
+    assert!(device.features().is_empty());
+    let yours = GpuContext::from_device(&adapter, device, queue);
+    assert_eq!(yours.adapter_info, ours.adapter_info);
+    assert!(yours.features.is_empty(), "{:?}", yours.features);
+    // Both devices render the G-buffer the same way here: on Vulkan float targets are
+    // WebGPU's guaranteed formats, and GL's are its adapter's whatever the features.
+    assert_eq!(yours.gbuffer_formats, ours.gbuffer_formats);
+    let b = builtin::scene("knot").unwrap();
+    let (_, cam, c) = knot(96, 64);
+    let env = builtin::sky(64, 32).unwrap();
+    let frame = |ctx: &GpuContext| {
+        let f = ssro_gpu::Renderer::new(ctx, &b.scene, &env)
+            .unwrap()
+            .render(ctx, &cam, &c)
+            .unwrap();
+        let bits: Vec<u32> = f
+            .color
+            .iter()
+            .flat_map(|c| c.to_array())
+            .map(f32::to_bits)
+            .collect();
+        (bits, f.visibility)
+    };
+    let (a, y) = (frame(&ours), frame(&yours));
+    assert!(a.0.iter().any(|&x| x != 0), "a black frame");
+    assert!(a == y, "the frame on your device differs from ours");
+}
