@@ -11,10 +11,10 @@
 //! world-space normals in `Rgba16Float`. The SSRO pass is made once from that device and
 //! bound once to those two textures as they are; each frame it records into the same
 //! command encoder right after the raster. Its output, one `R32Float` texture of
-//! visibility, would normally feed your composite. Here it is read back (`ssro_gpu::read_texture_with`,
-//! which takes any device and queue), checked where the answer is
-//! plain (the floor just in front of the wall is occluded, the floor near the eye is
-//! not), and written as a grey PNG: white visible, black occluded, grey no surface.
+//! visibility, would normally feed your composite. Here it is read back
+//! (`ssro_gpu::read_texture_with`, which takes any device and queue), checked where the
+//! answer is plain (the floor just in front of the wall is occluded, the floor near the
+//! eye is not), and written as a grey PNG: white visible, black occluded, grey no surface.
 //!
 //! It runs on any adapter, `WGPU_BACKEND` picking the backend: seen on Mesa's lavapipe
 //! (`vulkan`) and llvmpipe (`gl`), with the same counts.

@@ -5,6 +5,7 @@ use ssro_core::{Camera, EnvMap, Material, Sh9, SsroConstants};
 use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
+use crate::layout;
 use crate::textures::{texture, write, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, Result};
@@ -156,29 +157,23 @@ impl CompositePass {
         .map(|t| t.create_view(&Default::default()));
         scoped(device, "composite bind group", || {
             let uniform = KeptUniform::new(device, "composite uniform", uniform);
-            let mut entries = vec![wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.resource(),
-            }];
-            for (i, v) in views.iter().enumerate().take(5) {
-                entries.push(wgpu::BindGroupEntry {
-                    binding: i as u32 + 1,
-                    resource: wgpu::BindingResource::TextureView(v),
-                });
-            }
-            entries.push(wgpu::BindGroupEntry {
-                binding: 6,
-                resource: self.materials.as_entire_binding(),
-            });
-            entries.push(wgpu::BindGroupEntry {
-                binding: 7,
-                resource: wgpu::BindingResource::TextureView(&views[5]),
-            });
-            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("composite"),
-                layout: &self.layout,
-                entries: &entries,
-            });
+            let [depth, normal, material, visibility, env, output] = &views;
+            let view = wgpu::BindingResource::TextureView;
+            let group = layout::bind_group(
+                device,
+                "composite",
+                &self.layout,
+                vec![
+                    (0, uniform.resource()),
+                    (1, view(depth)),
+                    (2, view(normal)),
+                    (3, view(material)),
+                    (4, view(visibility)),
+                    (5, view(env)),
+                    (6, self.materials.as_entire_binding()),
+                    (7, view(output)),
+                ],
+            );
             CompositeBinding { group, uniform }
         })
     }

@@ -5,6 +5,7 @@ use ssro_core::ssro::{DenoiseParams, VisibilityMap};
 use ssro_core::GBuffer;
 
 use crate::error::scoped;
+use crate::layout;
 use crate::textures::{read_texture, texture, write, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, Result};
@@ -91,33 +92,19 @@ impl DenoisePass {
         let n = gbuffer.normal.create_view(&Default::default());
         scoped(device, "denoise bind group", || {
             let uniform = KeptUniform::new(device, "denoise uniform", uniform);
-            let entries = [
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniform.resource(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&d),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&n),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(visibility),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::TextureView(output),
-                },
-            ];
-            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("denoise"),
-                layout: &self.layout,
-                entries: &entries,
-            });
+            let view = wgpu::BindingResource::TextureView;
+            let group = layout::bind_group(
+                device,
+                "denoise",
+                &self.layout,
+                vec![
+                    (0, uniform.resource()),
+                    (1, view(&d)),
+                    (2, view(&n)),
+                    (3, view(visibility)),
+                    (4, view(output)),
+                ],
+            );
             DenoiseBinding { group, uniform }
         })
     }

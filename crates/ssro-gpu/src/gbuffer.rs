@@ -5,6 +5,7 @@ use ssro_core::{Camera, Scene};
 use wgpu::util::DeviceExt;
 
 use crate::error::scoped;
+use crate::layout;
 use crate::textures::{texture, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, GpuError, Result};
@@ -133,29 +134,15 @@ impl GBufferFormats {
     }
 }
 
-/// A bind group of `layout` with the two entries `(binding, resource)`, its validation
-/// scoped as `stage`.
-fn two_entry_group(
+/// [`layout::bind_group`], its validation scoped as `stage`.
+fn scoped_group(
     device: &wgpu::Device,
     stage: &'static str,
     layout: &wgpu::BindGroupLayout,
-    [(b0, r0), (b1, r1)]: [(u32, wgpu::BindingResource); 2],
+    entries: Vec<(u32, wgpu::BindingResource)>,
 ) -> Result<wgpu::BindGroup> {
     scoped(device, stage, || {
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some(stage),
-            layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: b0,
-                    resource: r0,
-                },
-                wgpu::BindGroupEntry {
-                    binding: b1,
-                    resource: r1,
-                },
-            ],
-        })
+        layout::bind_group(device, stage, layout, entries)
     })
 }
 
@@ -504,30 +491,25 @@ impl GBufferPass {
         // One uniform buffer serves both passes.
         let (group, uniform) = scoped(device, "gbuffer bind group", || {
             let uniform = KeptUniform::new(device, "gbuffer uniform", uniform);
-            let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gbuffer"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: uniform.resource(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: mesh.double_sided.as_entire_binding(),
-                    },
+            let group = layout::bind_group(
+                device,
+                "gbuffer",
+                &self.layout,
+                vec![
+                    (0, uniform.resource()),
+                    (1, mesh.double_sided.as_entire_binding()),
                 ],
-            });
+            );
             (group, uniform)
         })?;
         let peel = match (depth2, &targets.zbuffer2) {
             (Some(d2), Some(z2)) => {
                 // Depth peeling: the nearest surface behind the first layer.
-                let group = two_entry_group(
+                let group = scoped_group(
                     device,
                     "gbuffer peel bind group",
                     &self.peel_layout,
-                    [
+                    vec![
                         (0, uniform.resource()),
                         (
                             self.formats().first_layer_binding(),
@@ -549,11 +531,11 @@ impl GBufferPass {
             }
             for (from, to, which) in jobs {
                 let out = [1, 2][which];
-                let group = two_entry_group(
+                let group = scoped_group(
                     device,
                     "gbuffer unpack bind group",
                     &layouts[which].1,
-                    [
+                    vec![
                         (0, wgpu::BindingResource::TextureView(&view(from))),
                         (out, wgpu::BindingResource::TextureView(&view(to))),
                     ],

@@ -89,6 +89,25 @@ pub(crate) fn storage_texture(
     }
 }
 
+/// A bind group of `layout` with the `(binding, resource)` pairs of `entries` (callers
+/// scope its validation).
+pub(crate) fn bind_group(
+    device: &wgpu::Device,
+    label: &str,
+    layout: &wgpu::BindGroupLayout,
+    entries: Vec<(u32, wgpu::BindingResource)>,
+) -> wgpu::BindGroup {
+    let entries: Vec<_> = entries
+        .into_iter()
+        .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout,
+        entries: &entries,
+    })
+}
+
 /// A bind group layout and a pipeline layout over it alone.
 pub(crate) fn layouts(
     device: &wgpu::Device,

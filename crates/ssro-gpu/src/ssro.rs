@@ -6,6 +6,7 @@ use ssro_core::ssro::{Visibility, VisibilityMap};
 use ssro_core::{GBuffer, SsroConstants};
 
 use crate::error::scoped;
+use crate::layout;
 use crate::textures::{read_texture, texture, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, GpuError, Result};
@@ -504,10 +505,11 @@ impl SsroPass {
     ) -> wgpu::BindGroup {
         let [depth, normal, output, depth2] = views;
         let view = wgpu::BindingResource::TextureView;
-        device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("ssro"),
-            layout: &self.layout,
-            entries: &[
+        layout::bind_group(
+            device,
+            "ssro",
+            &self.layout,
+            vec![
                 (0, uniforms.constants.resource()),
                 (1, uniforms.decode.resource()),
                 (2, view(depth)),
@@ -516,9 +518,8 @@ impl SsroPass {
                 (5, view(depth2)),
                 (6, tiles.as_entire_binding()),
                 (7, uniforms.skip.resource()),
-            ]
-            .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource }),
-        })
+            ],
+        )
     }
 }
 

@@ -117,6 +117,36 @@ fn occluded(bytes: &[u8]) -> usize {
     v.iter().filter(|&&x| x == 0.0).count()
 }
 
+/// `cam` moved a little: another view of the same scene.
+fn moved(cam: &Camera) -> Camera {
+    Camera {
+        eye: cam.eye + glam::Vec3::new(0.6, 0.3, 0.0),
+        ..*cam
+    }
+}
+
+/// `cam` with a NaN eye, which no pass takes.
+fn nan_eye(cam: &Camera) -> Camera {
+    Camera {
+        eye: glam::Vec3::NAN,
+        ..*cam
+    }
+}
+
+fn assert_invalid_parameter(e: &GpuError) {
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
+        "{e}"
+    );
+}
+
+fn assert_size_mismatch(e: &GpuError) {
+    assert!(
+        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
+        "{e}"
+    );
+}
+
 #[test]
 fn an_ssro_binding_gives_what_record_gives_after_every_update() {
     let name = "an_ssro_binding_gives_what_record_gives_after_every_update";
@@ -176,19 +206,13 @@ fn an_ssro_binding_gives_what_record_gives_after_every_update() {
             &decode,
         )
         .unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
-        "{e}"
-    );
+    assert_size_mismatch(&e);
     let mut two = frames[4];
     two.layer2 = 1;
     let e = pass
         .update(&ctx.device, &ctx.queue, &mut binding, &two, &decode)
         .unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
-        "{e}"
-    );
+    assert_invalid_parameter(&e);
     assert_eq!(binding.constants(), &frames[4]);
 }
 
@@ -199,11 +223,8 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
         return;
     };
     let (scene, a, g, radius) = knot();
-    // The same camera turned and moved a little.
-    let b = Camera {
-        eye: a.eye + glam::Vec3::new(0.6, 0.3, 0.0),
-        ..a
-    };
+    // The same camera moved a little.
+    let b = moved(&a);
     let c = constants(&a, radius, 2.0);
     let mesh = GpuMesh::new(&ctx, &scene).unwrap();
     let raster = GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
@@ -239,15 +260,9 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
         assert!(&got == fresh, "the bound raster differs from a fresh one");
     }
     // A camera the pass cannot take is an error, and leaves the binding drawing `a`.
-    let bad = Camera {
-        eye: glam::Vec3::NAN,
-        ..a
-    };
+    let bad = nan_eye(&a);
     let e = raster.update(&ctx.queue, &mut binding, &bad).unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
-        "{e}"
-    );
+    assert_invalid_parameter(&e);
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     raster.draw(&mut enc, &binding);
     ctx.queue.submit([enc.finish()]);
@@ -292,10 +307,7 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
     let e = shade
         .update(&ctx.queue, &mut binding, &bad, &c)
         .unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
-        "{e}"
-    );
+    assert_invalid_parameter(&e);
 }
 
 #[test]
@@ -348,10 +360,7 @@ fn a_frame_binding_draws_what_render_reads_back() {
     let (scene, a, _, radius) = knot();
     let env = builtin::sky(64, 32).unwrap();
     let r = Renderer::new(&ctx, &scene, &env).unwrap();
-    let b = Camera {
-        eye: a.eye + glam::Vec3::new(0.6, 0.3, 0.0),
-        ..a
-    };
+    let b = moved(&a);
     // Step 1 needs more min-depth tiles than step 2's binding holds.
     let (c, fine) = (constants(&a, radius, 2.0), constants(&a, radius, 1.0));
     let bits = |rgb: &mut dyn Iterator<Item = f32>| rgb.map(f32::to_bits).collect::<Vec<u32>>();
@@ -391,15 +400,9 @@ fn a_frame_binding_draws_what_render_reads_back() {
         );
     }
     // What the binding cannot take is an error, and it goes on drawing `a` with `c`.
-    let bad = Camera {
-        eye: glam::Vec3::NAN,
-        ..a
-    };
+    let bad = nan_eye(&a);
     let e = r.update(&ctx, &mut frame, &bad, &c).unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::InvalidParameter { .. })),
-        "{e}"
-    );
+    assert_invalid_parameter(&e);
     let small = Camera {
         width: W / 2,
         height: H / 2,
@@ -408,15 +411,9 @@ fn a_frame_binding_draws_what_render_reads_back() {
     let e = r
         .update(&ctx, &mut frame, &small, &constants(&small, radius, 1.0))
         .unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
-        "{e}"
-    );
+    assert_size_mismatch(&e);
     let e = r.update(&ctx, &mut frame, &small, &c).unwrap_err();
-    assert!(
-        matches!(e, GpuError::Core(ssro_core::Error::SizeMismatch(_))),
-        "{e}"
-    );
+    assert_size_mismatch(&e);
     assert!(
         drawn(&frame) == fresh[0],
         "a refused update changed the binding"
