@@ -9,6 +9,9 @@
 //! - [`run`]: frames from either backend, the ray-traced reference, and the metrics.
 //!
 //! The CPU backend is the gold standard: only it writes reference images.
+//!
+//! One test holds the README to the crates too: `tests/readme.rs` finds each of its Rust
+//! examples among the doctests of `ssro-cpu` and `ssro-gpu`, which `cargo test` builds.
 
 pub mod cases;
 pub mod diff;

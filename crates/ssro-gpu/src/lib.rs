@@ -22,6 +22,46 @@
 //! a whole frame and reads the results back, or records it every frame into your encoder
 //! from a [`FrameBinding`] made once; [`upload_gbuffer`] and [`ssro_on_gbuffer`] feed a
 //! CPU G-buffer to the GPU pass.
+//!
+//! # The SSRO pass in your renderer
+//!
+//! Your device and queue, your encoder, views of your depth and normal textures and of
+//! a [`VISIBILITY_FORMAT`] storage texture for the output (the README's example; the
+//! hidden lines only name them). `crates/ssro-gpu/examples/embed.rs` runs the whole of
+//! it on a raster pass of its own.
+//!
+//! ```no_run
+//! # use ssro_core::{Projection, SsroConstants, SsroParams};
+//! # #[allow(clippy::too_many_arguments)]
+//! # fn frame(
+//! #     device: wgpu::Device,
+//! #     queue: wgpu::Queue,
+//! #     mut encoder: wgpu::CommandEncoder,
+//! #     [depth_view, normal_view, vis_view]: [wgpu::TextureView; 3],
+//! #     (w, h, fov_y_deg): (u32, u32, f32),
+//! #     (near, far): (f32, f32),
+//! #     view_from_world: glam::Mat3,
+//! #     params: SsroParams,
+//! # ) -> Result<(), Box<dyn std::error::Error>> {
+//! let pass = ssro_gpu::SsroPass::new(&device)?;           // once; reused across frames and sizes
+//! let constants = SsroConstants::new(&params, &Projection::new(w, h, fov_y_deg))?;
+//! let decode = ssro_gpu::InputDecode::new(
+//!     ssro_gpu::DepthInput::Hardware { near, far, reversed: true }, // or DepthInput::Linear
+//!     ssro_gpu::NormalInput::World { view_from_world },              // or NormalInput::View
+//!     false,                                                         // true: n*0.5+0.5 in unorm
+//! )?;
+//! let inputs = ssro_gpu::SsroInputs { depth: &depth_view, normal: &normal_view,
+//!                                     output: &vis_view, depth2: None }; // or a second layer
+//! let mut binding = pass.bind(&device, &inputs, &constants, &decode)?; // once per set of textures
+//! // Every frame: write what changed (nothing, if nothing did), then record; this makes no
+//! // wgpu resource.
+//! pass.update(&device, &queue, &mut binding, &constants, &decode)?;
+//! pass.dispatch(&mut encoder, &binding, None);                 // or Some(timestamp writes)
+//! // Or, making the binding's uniforms and bind group for this call alone:
+//! pass.record(&device, &mut encoder, &inputs, &constants, &decode)?;
+//! # Ok(())
+//! # }
+//! ```
 
 mod composite;
 mod context;
