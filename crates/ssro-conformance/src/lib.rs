@@ -10,8 +10,10 @@
 //!
 //! The CPU backend is the gold standard: only it writes reference images.
 //!
-//! One test holds the README to the crates too: `tests/readme.rs` finds each of its Rust
-//! examples among the doctests of `ssro-cpu` and `ssro-gpu`, which `cargo test` builds.
+//! `tests/readme.rs` holds the README to the code: each of its Rust examples must be one
+//! of the doctests of `ssro-cpu` and `ssro-gpu`, which `cargo test` builds, and each path
+//! it names from the repository's root must exist (`xtask`'s own tests hold its commands
+//! and flags to the command line).
 
 pub mod cases;
 pub mod diff;

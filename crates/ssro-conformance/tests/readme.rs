@@ -112,3 +112,44 @@ fn every_rust_example_of_the_readme_is_a_doctest_of_a_crate() {
         );
     }
 }
+
+/// Every path that the README names from the repository's root (a code span that starts
+/// with one of its top-level folders) exists.
+#[test]
+fn every_path_the_readme_names_exists() {
+    let readme = read("../../README.md");
+    // The prose alone: a fence's three backticks would pair code spans wrongly.
+    let mut in_block = false;
+    let prose: Vec<&str> = readme
+        .lines()
+        .filter(|l| {
+            let fence = l.trim_start().starts_with("```");
+            in_block ^= fence;
+            !fence && !in_block
+        })
+        .collect();
+    let prose = prose.join("\n");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let tops = [
+        "crates/",
+        "shaders/",
+        "xtask/",
+        "testdata/",
+        ".ci/",
+        ".cargo/",
+    ];
+    let paths: Vec<&str> = prose
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .filter(|span| tops.iter().any(|t| span.starts_with(t)))
+        .collect();
+    // The README names a dozen or more (the crates, their tests and examples, the CI
+    // script): none found would pass on nothing.
+    assert!(paths.len() >= 10, "found {paths:?}");
+    let missing: Vec<&&str> = paths.iter().filter(|p| !root.join(p).exists()).collect();
+    assert!(
+        missing.is_empty(),
+        "README.md names paths that do not exist: {missing:?}"
+    );
+}
