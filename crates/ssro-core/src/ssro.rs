@@ -556,7 +556,8 @@ pub const SKIP_MAX_SHIFT: u32 = 8;
 /// samples of a march at `step_px`: their positions differ by at most
 /// `(samples - 1) step_px` along an axis, and their floors by at most one more.
 pub fn skip_span(samples: u32, step_px: f32) -> u32 {
-    (samples.saturating_sub(1) as f32 * step_px).ceil() as u32 + 1
+    // Saturating: a step of 1e9 px is valid, and its span is then "wider than any tile".
+    ((samples.saturating_sub(1) as f32 * step_px).ceil() as u32).saturating_add(1)
 }
 
 /// [`skip_span`] of [`SKIP_WINDOW`] samples.
@@ -1025,6 +1026,25 @@ impl Agreement {
 }
 
 impl VisibilityMap {
+    /// Checks that the map is `width x height` (the size of `what`, named in the error)
+    /// with one code per pixel: its fields are public, so a map built by hand may not be.
+    pub fn validate_for(&self, width: u32, height: u32, what: &str) -> crate::Result<()> {
+        if (self.width, self.height) != (width, height) {
+            return Err(crate::Error::SizeMismatch(format!(
+                "visibility {}x{} against {what} {width}x{height}",
+                self.width, self.height
+            )));
+        }
+        let n = width as usize * height as usize;
+        if self.data.len() != n {
+            return Err(crate::Error::SizeMismatch(format!(
+                "visibility {width}x{height} needs {n} codes, got {}",
+                self.data.len()
+            )));
+        }
+        Ok(())
+    }
+
     /// Counts surface, visible and occluded pixels.
     pub fn counts(&self) -> VisibilityCounts {
         let mut c = VisibilityCounts::default();
@@ -1041,12 +1061,8 @@ impl VisibilityMap {
 
     /// Compares with another map of the same size, pixel by pixel.
     pub fn agreement(&self, other: &VisibilityMap) -> crate::Result<Agreement> {
-        if (self.width, self.height) != (other.width, other.height) {
-            return Err(crate::Error::SizeMismatch(format!(
-                "visibility maps {}x{} and {}x{}",
-                self.width, self.height, other.width, other.height
-            )));
-        }
+        self.validate_for(self.width, self.height, "its own size")?;
+        other.validate_for(self.width, self.height, "the other map")?;
         let mut a = Agreement::default();
         for (&x, &y) in self.data.iter().zip(&other.data) {
             let (x, y) = (Visibility::from_code(x), Visibility::from_code(y));
@@ -1159,6 +1175,31 @@ impl Default for DenoiseParams {
             sigma_depth: 0.02,
             normal_squarings: 3,
         }
+    }
+}
+
+impl DenoiseParams {
+    /// The largest window half-size, [`DenoiseParams::validate`]'s: a window of 129 x 129
+    /// is already far wider than jitter's noise needs, and the work grows with its area.
+    pub const MAX_RADIUS_PX: u32 = 64;
+
+    /// Rejects what has no meaning or would not end in reasonable time: a radius above
+    /// [`DenoiseParams::MAX_RADIUS_PX`], a depth tolerance that is not positive (or NaN),
+    /// more than 8 squarings (power 256).
+    pub fn validate(&self) -> crate::Result<()> {
+        if self.radius_px > Self::MAX_RADIUS_PX
+            || !(self.sigma_depth > 0.0)
+            || self.normal_squarings > 8
+        {
+            return Err(crate::Error::param(
+                "denoise",
+                format!(
+                    "{self:?}: need radius <= {}, sigma > 0, squarings <= 8",
+                    Self::MAX_RADIUS_PX
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

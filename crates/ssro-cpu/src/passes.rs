@@ -261,10 +261,15 @@ pub fn composite(
     sh: &Sh9,
     dark: Vec3,
 ) -> Result<Vec<Vec3>> {
-    if (visibility.width, visibility.height) != (g.width, g.height) {
-        return Err(Error::SizeMismatch(
-            "visibility and G-buffer sizes differ".into(),
-        ));
+    g.validate_layout()?;
+    visibility.validate_for(g.width, g.height, "the G-buffer")?;
+    camera.validate()?;
+    // The camera places each pixel's ray: one of another size would shade the wrong one.
+    if (camera.width, camera.height) != (g.width, g.height) {
+        return Err(Error::SizeMismatch(format!(
+            "camera {}x{} against the G-buffer {}x{}",
+            camera.width, camera.height, g.width, g.height
+        )));
     }
     let proj = camera.projection();
     let to_world = camera.view_to_world_rotation();
@@ -365,17 +370,9 @@ pub fn reference_visibility(
 /// The edge-aware denoise of a binary visibility map into graded visibility in [0, 1]
 /// ([`ssro::denoise_pixel`] per pixel; [`ssro::GRADED_NO_SURFACE`] where empty).
 pub fn denoise(g: &GBuffer, vis: &VisibilityMap, params: &ssro::DenoiseParams) -> Result<Vec<f32>> {
-    if (vis.width, vis.height) != (g.width, g.height) {
-        return Err(Error::SizeMismatch(
-            "visibility and G-buffer sizes differ".into(),
-        ));
-    }
-    if params.radius_px > 64 || !(params.sigma_depth > 0.0) || params.normal_squarings > 8 {
-        return Err(Error::param(
-            "denoise",
-            format!("{params:?}: need radius <= 64, sigma > 0, squarings <= 8"),
-        ));
-    }
+    g.validate_layout()?;
+    vis.validate_for(g.width, g.height, "the G-buffer")?;
+    params.validate()?;
     let w = g.width as usize;
     let mut out = vec![0.0f32; g.len()];
     out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {

@@ -283,3 +283,83 @@ fn the_radius_bound_changes_no_result() {
         assert!(occluded > 100, "{name}: something to get right");
     }
 }
+
+/// The composite and the filter take a G-buffer and a visibility map that a user may
+/// have built by hand (their fields are public): a short buffer, an empty image or a
+/// camera of another size is an error, not a panic or a wrong image.
+#[test]
+fn composite_and_denoise_refuse_what_does_not_fit() {
+    use ssro_core::ssro::{DenoiseParams, VisibilityMap};
+    use ssro_core::{EnvMap, GBuffer};
+    use ssro_cpu::{composite, denoise};
+    let cam = camera(Vec3::new(0.0, 1.0, 5.0), Vec3::ZERO, 8, 8, 45.0);
+    let env = EnvMap::from_fn(8, 4, |_| Vec3::ONE).unwrap();
+    let sh = env.irradiance_sh9();
+    let shade = |g: &GBuffer, v: &VisibilityMap, cam: &Camera| {
+        composite(g, v, &[], cam, &env, &sh, Vec3::ZERO)
+    };
+    let params = DenoiseParams::default();
+    let g = GBuffer::empty(8, 8).unwrap();
+    let vis = VisibilityMap {
+        width: 8,
+        height: 8,
+        data: vec![Visibility::NoSurface.code(); 64],
+    };
+    // What fits is taken: the checks below refuse only what does not.
+    assert_eq!(shade(&g, &vis, &cam).unwrap().len(), 64);
+    assert_eq!(denoise(&g, &vis, &params).unwrap().len(), 64);
+    let short_vis = VisibilityMap {
+        data: vec![Visibility::NoSurface.code(); 10],
+        ..vis.clone()
+    };
+    let mut short_g = g.clone();
+    short_g.material.truncate(3);
+    let none = GBuffer {
+        width: 0,
+        height: 0,
+        depth: vec![],
+        normal: vec![],
+        material: vec![],
+        depth2: None,
+    };
+    let cases = [
+        ("a short visibility map", &g, &short_vis),
+        ("a short material buffer", &short_g, &vis),
+        ("a 0x0 image", &none, &VisibilityMap::default()),
+    ];
+    for (what, g, v) in cases {
+        assert!(shade(g, v, &cam).is_err(), "composite took {what}");
+        assert!(denoise(g, v, &params).is_err(), "denoise took {what}");
+    }
+    let other = camera(Vec3::new(0.0, 1.0, 5.0), Vec3::ZERO, 9, 8, 45.0);
+    assert!(matches!(
+        shade(&g, &vis, &other),
+        Err(ssro_core::Error::SizeMismatch(_))
+    ));
+}
+
+/// A step wider than the image is valid (finite and positive), and a march of it reads
+/// its first sample alone: the pass gives the core's answer, with no overflow in the
+/// size of its empty-space tiles (a panic in a debug build before).
+#[test]
+fn a_step_wider_than_the_image_marches_without_overflow() {
+    let b = builtin::scene("knot").unwrap();
+    let cam = b.scene.default_camera(32, 24).unwrap();
+    let bvh = SceneBvh::build(&b.scene).unwrap();
+    let g = render_gbuffer(&bvh, &cam, None).unwrap();
+    for step_px in [1e9, f32::MAX] {
+        let params = SsroParams {
+            step_px,
+            ..Default::default()
+        };
+        let c = SsroConstants::new(&params, &cam.projection()).unwrap();
+        let v = ssro_pass(&g, &c).unwrap();
+        for y in 0..g.height {
+            for x in 0..g.width {
+                let i = (y * g.width + x) as usize;
+                let want = ssro_core::ssro::visibility(x, y, &g.depth, g.normal[i], &c);
+                assert_eq!(v.data[i], want.code(), "step {step_px}, pixel ({x}, {y})");
+            }
+        }
+    }
+}

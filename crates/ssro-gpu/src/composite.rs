@@ -63,9 +63,9 @@ impl CompositePass {
             env.height,
             wgpu::TextureFormat::Rgba32Float,
             wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        );
+        )?;
         let texels: Vec<[f32; 4]> = env.texels.iter().map(|t| [t.x, t.y, t.z, 1.0]).collect();
-        write(ctx, &env_tex, bytemuck::cast_slice(&texels), 16);
+        write(ctx, &env_tex, bytemuck::cast_slice(&texels), 16)?;
         let mats: Vec<MaterialGpu> = materials
             .iter()
             .map(|m| {

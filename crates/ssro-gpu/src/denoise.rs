@@ -6,7 +6,7 @@ use ssro_core::GBuffer;
 
 use crate::error::scoped;
 use crate::layout;
-use crate::textures::{read_texture, texture, write, UploadedGBuffer};
+use crate::textures::{check_views, read_texture, texture, write, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, Result};
 
@@ -87,6 +87,9 @@ impl DenoisePass {
         output: &wgpu::TextureView,
         params: &DenoiseParams,
     ) -> Result<DenoiseBinding> {
+        params.validate()?;
+        let views = [("visibility", Some(visibility)), ("output", Some(output))];
+        check_views(&views, gbuffer.width, gbuffer.height, "the G-buffer is")?;
         let uniform = DenoiseUniform::new(gbuffer.width, gbuffer.height, params);
         let d = gbuffer.depth.create_view(&Default::default());
         let n = gbuffer.normal.create_view(&Default::default());
@@ -110,16 +113,19 @@ impl DenoisePass {
     }
 
     /// Brings `binding` to this frame's `params`, writing its uniform (with
-    /// `Queue::write_buffer`) only where they changed.
+    /// `Queue::write_buffer`) only where they changed; parameters that
+    /// [`DenoiseParams::validate`] refuses are an error, and leave the binding as it was.
     pub fn update(
         &self,
         queue: &wgpu::Queue,
         binding: &mut DenoiseBinding,
         params: &DenoiseParams,
-    ) {
+    ) -> Result<()> {
+        params.validate()?;
         let u = binding.uniform.get();
         let uniform = DenoiseUniform::new(u.width, u.height, params);
         binding.uniform.set(queue, uniform);
+        Ok(())
     }
 
     /// Records `binding`'s filter into `encoder`, making no resource.
@@ -165,6 +171,9 @@ pub fn denoise_on_gbuffer(
     vis: &VisibilityMap,
     params: &DenoiseParams,
 ) -> Result<Vec<f32>> {
+    // The checks of the CPU's `denoise`, before anything is made.
+    vis.validate_for(g.width, g.height, "the G-buffer")?;
+    params.validate()?;
     let up = UploadedGBuffer::upload(ctx, g)?;
     let usage = wgpu::TextureUsages::TEXTURE_BINDING
         | wgpu::TextureUsages::COPY_DST
@@ -177,9 +186,9 @@ pub fn denoise_on_gbuffer(
         g.height,
         wgpu::TextureFormat::R32Float,
         usage,
-    );
+    )?;
     let codes: Vec<f32> = vis.data.iter().map(|&c| c as f32 / 255.0).collect();
-    write(ctx, &vtex, bytemuck::cast_slice(&codes), 4);
+    write(ctx, &vtex, bytemuck::cast_slice(&codes), 4)?;
     let out = texture(
         ctx,
         "graded",
@@ -187,7 +196,7 @@ pub fn denoise_on_gbuffer(
         g.height,
         wgpu::TextureFormat::R32Float,
         usage,
-    );
+    )?;
     let (vv, ov) = (
         vtex.create_view(&Default::default()),
         out.create_view(&Default::default()),

@@ -29,6 +29,20 @@ pub enum GpuError {
         /// wgpu's message.
         message: String,
     },
+    /// The device's limits cannot hold what was asked (a texture, a buffer): an error
+    /// where wgpu would panic. A device with higher limits may; [`crate::GpuContext::new`]
+    /// asks for the adapter's buffer size and texture dimensions.
+    #[error("{what} needs {needed}, above the device's {limit} of {max}")]
+    Limit {
+        /// What was to be made.
+        what: String,
+        /// Its size, in the limit's units (texels a side, bytes).
+        needed: u64,
+        /// The `wgpu::Limits` field.
+        limit: &'static str,
+        /// That limit's value on the device.
+        max: u64,
+    },
     /// A read-back failed.
     #[error("read-back failed: {0}")]
     Readback(String),

@@ -45,6 +45,17 @@ impl GpuMesh {
             .iter()
             .map(|m| m.double_sided as u32)
             .collect();
+        // wgpu panics on a buffer it cannot make from contents; say which limit instead.
+        let bytes = std::mem::size_of_val(verts.as_slice()) as u64;
+        let max = ctx.device.limits().max_buffer_size;
+        if bytes > max {
+            return Err(GpuError::Limit {
+                what: format!("the vertices of {} triangles", scene.triangle_count()),
+                needed: bytes,
+                limit: "max_buffer_size",
+                max,
+            });
+        }
         scoped(&ctx.device, "mesh upload", || GpuMesh {
             vertices: ctx
                 .device
@@ -172,13 +183,19 @@ pub struct GBufferTargets {
 impl GBufferTargets {
     /// Allocates targets of `width x height`, with a second depth layer if asked, in
     /// the formats of `ctx`'s adapter ([`GpuContext::gbuffer_formats`]).
-    pub fn with_layers(ctx: &GpuContext, width: u32, height: u32, second_layer: bool) -> Self {
-        // The adapter renders its own formats: nothing here can fail validation.
+    /// An error where the size is empty or beyond the device's texture limit.
+    pub fn with_layers(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        second_layer: bool,
+    ) -> Result<Self> {
+        // The adapter renders its own formats: only the size can fail, and is checked.
         Self::allocate(ctx, width, height, second_layer, ctx.gbuffer_formats)
     }
 
     /// Allocates targets of `width x height` in the formats of `ctx`'s adapter.
-    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Self {
+    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self> {
         Self::with_layers(ctx, width, height, false)
     }
 
@@ -194,7 +211,7 @@ impl GBufferTargets {
     ) -> Result<Self> {
         scoped(&ctx.device, "gbuffer targets", || {
             Self::allocate(ctx, width, height, second_layer, formats)
-        })
+        })?
     }
 
     fn allocate(
@@ -203,7 +220,7 @@ impl GBufferTargets {
         height: u32,
         second_layer: bool,
         formats: GBufferFormats,
-    ) -> Self {
+    ) -> Result<Self> {
         use wgpu::TextureUsages as U;
         let bits = formats == GBufferFormats::Bits;
         // The float textures are render targets, or with bits the unpack's output.
@@ -213,7 +230,7 @@ impl GBufferTargets {
             U::RENDER_ATTACHMENT
         };
         let gbuffer =
-            UploadedGBuffer::with_usages(ctx, width, height, float_usage, U::RENDER_ATTACHMENT);
+            UploadedGBuffer::with_usages(ctx, width, height, float_usage, U::RENDER_ATTACHMENT)?;
         let raw = |label, format| {
             texture(
                 ctx,
@@ -234,12 +251,15 @@ impl GBufferTargets {
                 height,
                 wgpu::TextureFormat::Depth32Float,
                 U::RENDER_ATTACHMENT | U::TEXTURE_BINDING,
-            ),
-            bits: bits.then(|| BitTargets {
-                depth: raw("gbuffer depth bits", wgpu::TextureFormat::R32Uint),
-                normal: raw("gbuffer normal bits", wgpu::TextureFormat::Rgba32Uint),
-                depth2: None,
-            }),
+            )?,
+            bits: match bits {
+                true => Some(BitTargets {
+                    depth: raw("gbuffer depth bits", wgpu::TextureFormat::R32Uint)?,
+                    normal: raw("gbuffer normal bits", wgpu::TextureFormat::Rgba32Uint)?,
+                    depth2: None,
+                }),
+                false => None,
+            },
         };
         if second_layer {
             t.gbuffer.depth2 = Some(texture(
@@ -249,9 +269,9 @@ impl GBufferTargets {
                 height,
                 wgpu::TextureFormat::R32Float,
                 float_usage | U::TEXTURE_BINDING | U::COPY_SRC,
-            ));
+            )?);
             if let Some(b) = &mut t.bits {
-                b.depth2 = Some(raw("gbuffer depth2 bits", wgpu::TextureFormat::R32Uint));
+                b.depth2 = Some(raw("gbuffer depth2 bits", wgpu::TextureFormat::R32Uint)?);
             }
             t.zbuffer2 = Some(texture(
                 ctx,
@@ -260,9 +280,9 @@ impl GBufferTargets {
                 height,
                 wgpu::TextureFormat::Depth32Float,
                 U::RENDER_ATTACHMENT,
-            ));
+            )?);
         }
-        t
+        Ok(t)
     }
 
     /// The formats these targets were made for.

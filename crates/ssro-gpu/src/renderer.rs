@@ -325,8 +325,8 @@ fn frame_targets(
 ) -> Result<(GBufferTargets, wgpu::Texture, wgpu::Texture)> {
     check_sizes(camera, constants)?;
     let (w, h) = (camera.width, camera.height);
-    let targets = GBufferTargets::with_layers(ctx, w, h, second_layer);
-    let vis = visibility_texture(ctx, w, h);
+    let targets = GBufferTargets::with_layers(ctx, w, h, second_layer)?;
+    let vis = visibility_texture(ctx, w, h)?;
     let color = texture(
         ctx,
         "color",
@@ -334,6 +334,6 @@ fn frame_targets(
         h,
         wgpu::TextureFormat::Rgba32Float,
         wgpu::TextureUsages::STORAGE_BINDING | color_usage,
-    );
+    )?;
     Ok((targets, vis, color))
 }

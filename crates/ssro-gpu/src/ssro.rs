@@ -7,7 +7,7 @@ use ssro_core::{GBuffer, SsroConstants};
 
 use crate::error::scoped;
 use crate::layout;
-use crate::textures::{read_texture, texture, UploadedGBuffer};
+use crate::textures::{check_views, read_texture, texture, UploadedGBuffer};
 use crate::uniform::KeptUniform;
 use crate::{GpuContext, GpuError, Result};
 
@@ -338,6 +338,15 @@ impl SsroPass {
         constants: &SsroConstants,
         decode: &InputDecode,
     ) -> Result<SsroBinding> {
+        // A view of another size would give a partial or stretched output, not an error.
+        let views = [
+            ("depth", Some(inputs.depth)),
+            ("normal", Some(inputs.normal)),
+            ("output", Some(inputs.output)),
+            ("second depth layer", inputs.depth2),
+        ];
+        let (w, h) = (constants.width, constants.height);
+        check_views(&views, w, h, "the SSRO constants describe")?;
         let plan = self.plan(device, inputs.depth2.is_some(), constants)?;
         let tiles = self.tiles(device, plan.floats)?;
         let views = [
@@ -562,7 +571,11 @@ pub fn upload_gbuffer(ctx: &GpuContext, g: &GBuffer) -> Result<UploadedGBuffer> 
 }
 
 /// Makes an `R32Float` visibility target of the given size.
-pub(crate) fn visibility_texture(ctx: &GpuContext, width: u32, height: u32) -> wgpu::Texture {
+pub(crate) fn visibility_texture(
+    ctx: &GpuContext,
+    width: u32,
+    height: u32,
+) -> Result<wgpu::Texture> {
     texture(
         ctx,
         "visibility",
@@ -613,7 +626,7 @@ pub fn ssro_on_gbuffer(
         .into());
     }
     let up = UploadedGBuffer::upload(ctx, g)?;
-    let out = visibility_texture(ctx, g.width, g.height);
+    let out = visibility_texture(ctx, g.width, g.height)?;
     let views = [&up.depth, &up.normal, &out].map(|t| t.create_view(&Default::default()));
     let d2 = up
         .depth2

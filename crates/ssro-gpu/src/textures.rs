@@ -5,6 +5,8 @@ use ssro_core::GBuffer;
 
 use crate::{GpuContext, GpuError, Result};
 
+/// A 2D texture of one level, `width x height`: an error where the size is empty or
+/// beyond the device's `max_texture_dimension_2d` (wgpu would panic).
 pub(crate) fn texture(
     ctx: &GpuContext,
     label: &str,
@@ -12,8 +14,9 @@ pub(crate) fn texture(
     height: u32,
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
-) -> wgpu::Texture {
-    ctx.device.create_texture(&wgpu::TextureDescriptor {
+) -> Result<wgpu::Texture> {
+    check_texture_size(&ctx.device, label, width, height)?;
+    Ok(ctx.device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
             width,
@@ -26,11 +29,84 @@ pub(crate) fn texture(
         format,
         usage,
         view_formats: &[],
-    })
+    }))
 }
 
-pub(crate) fn write(ctx: &GpuContext, tex: &wgpu::Texture, bytes: &[u8], bytes_per_pixel: u32) {
+/// Whether `device` can make a 2D texture `width x height` (`what` names it in the
+/// error): neither side 0, neither above `max_texture_dimension_2d`.
+pub(crate) fn check_texture_size(
+    device: &wgpu::Device,
+    what: &str,
+    width: u32,
+    height: u32,
+) -> Result<()> {
+    if width == 0 || height == 0 {
+        return Err(ssro_core::Error::param(
+            "resolution",
+            format!("{what}: {width}x{height} has no pixels"),
+        )
+        .into());
+    }
+    let max = device.limits().max_texture_dimension_2d;
+    if width.max(height) > max {
+        return Err(GpuError::Limit {
+            what: format!("{what} of {width}x{height}"),
+            needed: width.max(height).into(),
+            limit: "max_texture_dimension_2d",
+            max: max.into(),
+        });
+    }
+    Ok(())
+}
+
+/// Whether each of `views` (named, for the error; `None` is skipped) can be `width x
+/// height`, the size that `what` gives ("the constants describe"): its texture has a level of that size. (A view's own level
+/// is not readable from wgpu's `TextureView`; a view of a level of another size passes
+/// where another level fits.)
+pub(crate) fn check_views(
+    views: &[(&str, Option<&wgpu::TextureView>)],
+    width: u32,
+    height: u32,
+    what: &str,
+) -> Result<()> {
+    for &(name, view) in views {
+        let Some(t) = view.map(wgpu::TextureView::texture) else {
+            continue;
+        };
+        let s = t.size();
+        let level = |l: u32| ((s.width >> l).max(1), (s.height >> l).max(1));
+        if !(0..t.mip_level_count()).any(|l| level(l) == (width, height)) {
+            return Err(ssro_core::Error::SizeMismatch(format!(
+                "the {name} texture is {}x{} ({} levels), but {what} {width}x{height}",
+                s.width,
+                s.height,
+                t.mip_level_count()
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Writes the whole of `tex` from `bytes`, rows of `bytes_per_pixel` a texel, packed:
+/// an error, not wgpu's panic, where `bytes` is not exactly that long.
+pub(crate) fn write(
+    ctx: &GpuContext,
+    tex: &wgpu::Texture,
+    bytes: &[u8],
+    bytes_per_pixel: u32,
+) -> Result<()> {
     let size = tex.size();
+    let need = u64::from(size.width) * u64::from(size.height) * u64::from(bytes_per_pixel);
+    if bytes.len() as u64 != need {
+        return Err(ssro_core::Error::SizeMismatch(format!(
+            "{}x{} texels of {bytes_per_pixel} bytes need {need} bytes, got {}",
+            size.width,
+            size.height,
+            bytes.len()
+        ))
+        .into());
+    }
     ctx.queue.write_texture(
         wgpu::TexelCopyTextureInfo {
             texture: tex,
@@ -46,6 +122,7 @@ pub(crate) fn write(ctx: &GpuContext, tex: &wgpu::Texture, bytes: &[u8], bytes_p
         },
         size,
     );
+    Ok(())
 }
 
 /// Reads a whole 2D texture back as tightly packed rows of `bytes_per_pixel` bytes.
@@ -66,12 +143,31 @@ pub fn read_texture_with(
     bytes_per_pixel: u32,
 ) -> Result<Vec<u8>> {
     let size = tex.size();
-    let row = size.width * bytes_per_pixel;
-    let padded =
-        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    // In u64: a row of a texture at the largest sizes, padded, can pass u32.
+    let row = u64::from(size.width) * u64::from(bytes_per_pixel);
+    let align = u64::from(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let padded = row.div_ceil(align) * align;
+    let bytes = padded * u64::from(size.height);
+    let max = device.limits().max_buffer_size;
+    if bytes > max {
+        return Err(GpuError::Limit {
+            what: format!("reading back a {}x{} texture", size.width, size.height),
+            needed: bytes,
+            limit: "max_buffer_size",
+            max,
+        });
+    }
+    // The copy's bytes per row are a u32: at most 2^32 - 1, and checked above only where
+    // the device's buffers are smaller.
+    let padded_row = u32::try_from(padded).map_err(|_| GpuError::Limit {
+        what: format!("a read-back row of a {}-texel-wide texture", size.width),
+        needed: padded,
+        limit: "bytes_per_row (u32)",
+        max: u32::MAX.into(),
+    })?;
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("read-back"),
-        size: padded as u64 * size.height as u64,
+        size: bytes,
         usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         mapped_at_creation: false,
     });
@@ -87,7 +183,7 @@ pub fn read_texture_with(
             buffer: &buffer,
             layout: wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some(padded),
+                bytes_per_row: Some(padded_row),
                 rows_per_image: Some(size.height),
             },
         },
@@ -106,10 +202,11 @@ pub fn read_texture_with(
         .slice(..)
         .get_mapped_range()
         .map_err(|e| GpuError::Readback(e.to_string()))?;
-    let mut out = Vec::with_capacity((row * size.height) as usize);
+    let (row, padded) = (row as usize, padded as usize);
+    let mut out = Vec::with_capacity(row * size.height as usize);
     for y in 0..size.height as usize {
-        let start = y * padded as usize;
-        out.extend_from_slice(&data[start..start + row as usize]);
+        let start = y * padded;
+        out.extend_from_slice(&data[start..start + row]);
     }
     drop(data);
     buffer.unmap();
@@ -139,7 +236,7 @@ impl UploadedGBuffer {
         width: u32,
         height: u32,
         usage: wgpu::TextureUsages,
-    ) -> Self {
+    ) -> Result<Self> {
         Self::with_usages(ctx, width, height, usage, usage)
     }
 
@@ -151,51 +248,34 @@ impl UploadedGBuffer {
         height: u32,
         float_usage: wgpu::TextureUsages,
         material_usage: wgpu::TextureUsages,
-    ) -> Self {
+    ) -> Result<Self> {
         let all = wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::COPY_DST;
         let (usage, material_usage) = (float_usage | all, material_usage | all);
-        UploadedGBuffer {
+        let make = |label, format, usage| texture(ctx, label, width, height, format, usage);
+        Ok(UploadedGBuffer {
             width,
             height,
-            depth: texture(
-                ctx,
-                "gbuffer depth",
-                width,
-                height,
-                wgpu::TextureFormat::R32Float,
-                usage,
-            ),
-            normal: texture(
-                ctx,
-                "gbuffer normal",
-                width,
-                height,
-                wgpu::TextureFormat::Rgba32Float,
-                usage,
-            ),
-            material: texture(
-                ctx,
+            depth: make("gbuffer depth", wgpu::TextureFormat::R32Float, usage)?,
+            normal: make("gbuffer normal", wgpu::TextureFormat::Rgba32Float, usage)?,
+            material: make(
                 "gbuffer material",
-                width,
-                height,
                 wgpu::TextureFormat::R32Uint,
                 material_usage,
-            ),
+            )?,
             depth2: None,
-        }
+        })
     }
 
     /// Uploads a validated CPU G-buffer.
     pub fn upload(ctx: &GpuContext, g: &GBuffer) -> Result<Self> {
         g.validate()?;
-        let t = Self::new(ctx, g.width, g.height, wgpu::TextureUsages::empty());
-        write(ctx, &t.depth, bytemuck::cast_slice(&g.depth), 4);
+        let mut t = Self::new(ctx, g.width, g.height, wgpu::TextureUsages::empty())?;
+        write(ctx, &t.depth, bytemuck::cast_slice(&g.depth), 4)?;
         let normals: Vec<[f32; 4]> = g.normal.iter().map(|n| [n.x, n.y, n.z, 0.0]).collect();
-        write(ctx, &t.normal, bytemuck::cast_slice(&normals), 16);
-        write(ctx, &t.material, bytemuck::cast_slice(&g.material), 4);
-        let mut t = t;
+        write(ctx, &t.normal, bytemuck::cast_slice(&normals), 16)?;
+        write(ctx, &t.material, bytemuck::cast_slice(&g.material), 4)?;
         if let Some(d2) = &g.depth2 {
             let usage = wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC
@@ -207,8 +287,8 @@ impl UploadedGBuffer {
                 g.height,
                 wgpu::TextureFormat::R32Float,
                 usage,
-            );
-            write(ctx, &tex, bytemuck::cast_slice(d2), 4);
+            )?;
+            write(ctx, &tex, bytemuck::cast_slice(d2), 4)?;
             t.depth2 = Some(tex);
         }
         Ok(t)

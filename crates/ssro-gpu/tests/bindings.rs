@@ -234,7 +234,7 @@ fn gbuffer_and_composite_bindings_follow_the_camera() {
         v.extend(&g.material);
         v
     };
-    let targets = GBufferTargets::new(&ctx, W, H);
+    let targets = GBufferTargets::new(&ctx, W, H).unwrap();
     let drawn = |cam: &Camera| {
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         raster
@@ -341,7 +341,7 @@ fn a_denoise_binding_follows_its_params() {
         .bind(&ctx.device, &up, &vis_view, &graded_view, &a)
         .unwrap();
     for (p, fresh) in [(&a, &fresh_a), (&b, &fresh_b), (&a, &fresh_a)] {
-        filter.update(&ctx.queue, &mut binding, p);
+        filter.update(&ctx.queue, &mut binding, p).unwrap();
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         filter.dispatch(&mut enc, &binding);
         assert!(
@@ -445,7 +445,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
     let pass = SsroPass::new(&ctx.device).unwrap();
     let env = builtin::sky(64, 32).unwrap();
     let shade = CompositePass::new(&ctx, &env, env.irradiance_sh9(), &scene.materials).unwrap();
-    let targets = GBufferTargets::with_layers(&ctx, W, H, false);
+    let targets = GBufferTargets::with_layers(&ctx, W, H, false).unwrap();
     let t = SsroTargets::new(&ctx, &targets.gbuffer);
     let color = target(&ctx, wgpu::TextureFormat::Rgba32Float);
     let io = CompositeInputs {
@@ -512,7 +512,7 @@ fn frames_recorded_from_bindings_make_no_gpu_resources() {
                 raster.draw(&mut enc, r);
                 pass.dispatch(&mut enc, s, None);
                 shade.dispatch(&mut enc, k);
-                filter.update(&ctx.queue, d, &dp);
+                filter.update(&ctx.queue, d, &dp).unwrap();
                 filter.dispatch(&mut enc, d);
                 // And a whole frame from the renderer's binding.
                 whole.update(&ctx, &mut frame, &cam, &c).unwrap();

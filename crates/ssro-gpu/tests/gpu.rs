@@ -262,7 +262,7 @@ fn a_real_depth32float_buffer_can_be_the_depth_input() {
     let (_, cam, c) = knot(320, 240);
     let mesh = ssro_gpu::GpuMesh::new(&ctx, &b.scene).unwrap();
     let gp = ssro_gpu::GBufferPass::new(&ctx.device, ctx.gbuffer_formats).unwrap();
-    let targets = ssro_gpu::GBufferTargets::new(&ctx, 320, 240);
+    let targets = ssro_gpu::GBufferTargets::new(&ctx, 320, 240).unwrap();
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     gp.record(&ctx.device, &mut enc, &mesh, &cam, &targets)
         .unwrap();
@@ -586,4 +586,172 @@ fn a_context_on_your_own_device_renders_the_frame_ours_does() {
     let (a, y) = (frame(&ours), frame(&yours));
     assert!(a.0.iter().any(|&x| x != 0), "a black frame");
     assert!(a == y, "the frame on your device differs from ours");
+}
+
+/// Textures of a size the constants do not describe: a `SizeMismatch`, where the pass
+/// would otherwise write part of its output, or read past its inputs, without a word.
+#[test]
+fn textures_of_another_size_than_the_constants_are_an_error() {
+    let name = "textures_of_another_size_than_the_constants_are_an_error";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    let (g, _, c) = knot(64, 48);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap();
+    let depth = f32_tex(&ctx, 64, 48, &g.depth);
+    let normal = vec4_tex(&ctx, 64, 48, g.normal.iter().map(|n| n.extend(0.0).into()));
+    let storage = wgpu::TextureUsages::STORAGE_BINDING;
+    let out = tex(&ctx, 64, 48, wgpu::TextureFormat::R32Float, storage);
+    let small = tex(&ctx, 32, 48, wgpu::TextureFormat::R32Float, storage);
+    let [depth, normal, out, small] =
+        [&depth, &normal, &out, &small].map(|t| t.create_view(&Default::default()));
+    let inputs = |depth, normal, output, depth2| SsroInputs {
+        depth,
+        normal,
+        output,
+        depth2,
+    };
+    // The right sizes bind: what follows fails for its size alone.
+    pass.bind(
+        &ctx.device,
+        &inputs(&depth, &normal, &out, None),
+        &c,
+        &decode,
+    )
+    .unwrap();
+    for (what, i) in [
+        ("depth", inputs(&small, &normal, &out, None)),
+        ("normal", inputs(&depth, &small, &out, None)),
+        ("output", inputs(&depth, &normal, &small, None)),
+        (
+            "second depth layer",
+            inputs(&depth, &normal, &out, Some(&small)),
+        ),
+    ] {
+        match pass.bind(&ctx.device, &i, &c, &decode) {
+            Err(GpuError::Core(ssro_core::Error::SizeMismatch(m))) => {
+                assert!(m.contains(what), "{what}: {m}")
+            }
+            r => panic!("a {what} of 32x48 for 64x48 constants: {:?}", r.err()),
+        }
+    }
+}
+
+/// A device with small limits, as a renderer may make for a downlevel target: what
+/// passes them is an error naming the limit, where wgpu would panic.
+#[test]
+fn what_passes_the_device_s_limits_is_an_error_naming_the_limit() {
+    let name = "what_passes_the_device_s_limits_is_an_error_naming_the_limit";
+    if context_or_skip(name).is_none() {
+        return;
+    }
+    let adapter = GpuContext::adapter_from_env().unwrap();
+    let limits = wgpu::Limits {
+        max_texture_dimension_2d: 2048,
+        max_buffer_size: 1 << 16,
+        ..wgpu::Limits::downlevel_defaults()
+    };
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        required_limits: limits,
+        ..Default::default()
+    }))
+    .unwrap();
+    let ctx = GpuContext::from_device(&adapter, device, queue);
+    let limit_of = |r: Result<(), GpuError>| match r {
+        Err(GpuError::Limit { limit, .. }) => limit,
+        r => panic!("not a limit's error: {r:?}"),
+    };
+    // A G-buffer wider than 2048 texels.
+    let wide = GBuffer::empty(2049, 1).unwrap();
+    let r = ssro_gpu::upload_gbuffer(&ctx, &wide).map(drop);
+    assert_eq!(limit_of(r), "max_texture_dimension_2d");
+    let r = ssro_gpu::GBufferTargets::new(&ctx, 8, 4096).map(drop);
+    assert_eq!(limit_of(r), "max_texture_dimension_2d");
+    // No pixels at all is the caller's error, not the device's.
+    let r = ssro_gpu::GBufferTargets::new(&ctx, 0, 480);
+    assert!(matches!(r, Err(GpuError::Core(_))), "{:?}", r.err());
+    // The knot's vertices (28 bytes each, three a triangle) pass 64 KiB.
+    let knot = builtin::scene("knot").unwrap().scene;
+    assert!(knot.triangle_count() * 3 * 28 > 1 << 16);
+    let r = ssro_gpu::GpuMesh::new(&ctx, &knot).map(drop);
+    assert_eq!(limit_of(r), "max_buffer_size");
+    // Reading back 128 x 128 texels of 16 bytes (256 KiB) needs a buffer above 64 KiB;
+    // 32 x 32 of them (16 KiB) reads back.
+    let usage = wgpu::TextureUsages::COPY_SRC;
+    let big = tex(&ctx, 128, 128, wgpu::TextureFormat::Rgba32Float, usage);
+    let r = ssro_gpu::read_texture(&ctx, &big, 16).map(drop);
+    assert_eq!(limit_of(r), "max_buffer_size");
+    let fits = tex(&ctx, 32, 32, wgpu::TextureFormat::Rgba32Float, usage);
+    assert_eq!(
+        ssro_gpu::read_texture(&ctx, &fits, 16).unwrap().len(),
+        32 * 32 * 16
+    );
+}
+
+/// The GPU filter refuses what the CPU's refuses: parameters out of range and a
+/// visibility map of another size.
+#[test]
+fn the_gpu_filter_refuses_what_the_cpu_filter_refuses() {
+    let name = "the_gpu_filter_refuses_what_the_cpu_filter_refuses";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    use ssro_core::ssro::{DenoiseParams, VisibilityMap};
+    let (g, _, c) = knot(32, 24);
+    let vis = ssro_cpu::ssro_pass(&g, &c).unwrap();
+    let filter = ssro_gpu::DenoisePass::new(&ctx.device).unwrap();
+    let good = DenoiseParams::default();
+    let wide = DenoiseParams {
+        radius_px: DenoiseParams::MAX_RADIUS_PX + 1,
+        ..good
+    };
+    let short = VisibilityMap {
+        data: vis.data[..10].to_vec(),
+        ..vis.clone()
+    };
+    let run = |v: &VisibilityMap, p: &DenoiseParams| {
+        (
+            ssro_cpu::denoise(&g, v, p).is_ok(),
+            ssro_gpu::denoise_on_gbuffer(&ctx, &filter, &g, v, p).is_ok(),
+        )
+    };
+    assert_eq!(run(&vis, &good), (true, true));
+    assert_eq!(
+        run(&vis, &wide),
+        (false, false),
+        "a radius above the largest"
+    );
+    assert_eq!(run(&short, &good), (false, false), "a short visibility map");
+    // And a kept binding refuses the radius in `update` and keeps its own.
+    let up = ssro_gpu::upload_gbuffer(&ctx, &g).unwrap();
+    let t = |label| {
+        ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: 32,
+                height: 24,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+    };
+    let [v, o] = [t("visibility"), t("graded")].map(|t| t.create_view(&Default::default()));
+    let mut binding = filter.bind(&ctx.device, &up, &v, &o, &good).unwrap();
+    assert!(filter.update(&ctx.queue, &mut binding, &wide).is_err());
+    assert!(filter.bind(&ctx.device, &up, &v, &o, &wide).is_err());
+    let small = tex(
+        &ctx,
+        16,
+        24,
+        wgpu::TextureFormat::R32Float,
+        wgpu::TextureUsages::STORAGE_BINDING,
+    );
+    let small = small.create_view(&Default::default());
+    assert!(filter.bind(&ctx.device, &up, &v, &small, &good).is_err());
 }
