@@ -288,6 +288,7 @@ impl Scene {
         })?;
         let gltf::Gltf { document, blob } =
             gltf::Gltf::from_slice(&bytes).map_err(|e| gerr(e.to_string()))?;
+        check_buffer_uris(&document).map_err(gerr)?;
         let buffers = gltf::import_buffers(&document, path.parent(), blob)
             .map_err(|e| gerr(format!("buffers: {e}")))?;
 
@@ -360,6 +361,45 @@ impl Scene {
     }
 }
 
+/// Checks that every buffer's relative URI (one without a scheme, the kind gltf
+/// percent-decodes) decodes to UTF-8: gltf's import panics on one that does not (it
+/// unwraps the decoding).
+fn check_buffer_uris(document: &gltf::Document) -> Result<(), String> {
+    for b in document.buffers() {
+        let gltf::buffer::Source::Uri(uri) = b.source() else {
+            continue;
+        };
+        if uri.contains(':') {
+            continue;
+        }
+        let bytes = uri.as_bytes();
+        let mut decoded = Vec::with_capacity(bytes.len());
+        let mut i = 0;
+        while i < bytes.len() {
+            let hex = bytes
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok());
+            match (bytes[i], hex.and_then(|h| u8::from_str_radix(h, 16).ok())) {
+                (b'%', Some(v)) => {
+                    decoded.push(v);
+                    i += 3;
+                }
+                (c, _) => {
+                    decoded.push(c);
+                    i += 1;
+                }
+            }
+        }
+        if std::str::from_utf8(&decoded).is_err() {
+            return Err(format!(
+                "buffer {}: its URI {uri:?} does not decode to UTF-8",
+                b.index()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Checks that an accessor's bytes lie inside its buffer, so that a truncated or
 /// corrupted file is an error here rather than a panic in the reader.
 fn check_accessor(acc: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Result<(), String> {
@@ -375,23 +415,31 @@ fn check_accessor(acc: &gltf::Accessor, buffers: &[gltf::buffer::Data]) -> Resul
     let buf = buffers
         .get(view.buffer().index())
         .ok_or_else(|| format!("buffer {} missing", view.buffer().index()))?;
+    // glTF asks for at least one element (and gltf's reader counts down from it).
+    if acc.count() == 0 {
+        return Err(format!("accessor {} has no elements", acc.index()));
+    }
     let elem = acc.size();
     let stride = view.stride().unwrap_or(elem);
-    let need = if acc.count() == 0 {
-        0
-    } else {
-        (acc.count() - 1)
-            .checked_mul(stride)
-            .and_then(|v| v.checked_add(elem))
-            .ok_or_else(|| format!("accessor {} overflows", acc.index()))?
-    };
-    let start = acc.offset();
-    if start + need > view.length() || view.offset() + view.length() > buf.len() {
+    // A stride shorter than an element overlaps them (and gltf's reader panics).
+    if stride < elem {
+        return Err(format!(
+            "accessor {}: a stride of {stride} bytes for elements of {elem}",
+            acc.index()
+        ));
+    }
+    let need = (acc.count() - 1)
+        .checked_mul(stride)
+        .and_then(|v| v.checked_add(elem))
+        .ok_or_else(|| format!("accessor {} overflows", acc.index()))?;
+    let end = acc.offset().checked_add(need);
+    let view_end = view.offset().checked_add(view.length());
+    if end.is_none_or(|e| e > view.length()) || view_end.is_none_or(|e| e > buf.len()) {
         return Err(format!(
             "accessor {} needs {} bytes at {} in a view of {} bytes (buffer {} bytes): truncated?",
             acc.index(),
             need,
-            start,
+            acc.offset(),
             view.length(),
             buf.len()
         ));
@@ -419,6 +467,19 @@ fn read_primitive(prim: &gltf::Primitive, buffers: &[gltf::buffer::Data]) -> Res
         }
     }
     if let Some(acc) = prim.indices() {
+        // Unsigned scalars only (gltf's reader panics on any other type).
+        let unsigned = matches!(
+            acc.data_type(),
+            DataType::U8 | DataType::U16 | DataType::U32
+        );
+        if !unsigned || acc.dimensions() != Dimensions::Scalar {
+            return Err(format!(
+                "indices must be unsigned scalars, accessor {} is {:?} {:?}",
+                acc.index(),
+                acc.data_type(),
+                acc.dimensions()
+            ));
+        }
         check_accessor(&acc, buffers)?;
     }
     let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));

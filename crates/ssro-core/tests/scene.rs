@@ -157,6 +157,86 @@ fn gltf_without_normals_gets_computed_normals_and_node_transforms() {
     assert_eq!(scene.materials[m.material as usize].metallic, 1.0);
 }
 
+/// A `.gltf` whose JSON parses but lies about its data (an index type that is no index
+/// type, a stride shorter than an element, a buffer name that is not UTF-8, an empty
+/// accessor): an error naming the file, where the reader would panic.
+#[test]
+fn gltf_json_that_lies_about_its_data_is_an_error_not_a_panic() {
+    // A triangle: positions, normals (36 bytes each), three u16 indices (6 bytes, and 2
+    // of padding).
+    let mut bin = bytemuck_cast(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    bin.extend(bytemuck_cast(&[[0.0, 0.0, 1.0]; 3]));
+    bin.extend([0u8, 0, 1, 0, 2, 0, 0, 0]);
+    std::fs::write(scratch("lies.bin"), &bin).unwrap();
+    let template = r#"{
+      "asset": {"version": "2.0"},
+      "scenes": [{"nodes": [0]}],
+      "nodes": [{"mesh": 0}],
+      "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2}]}],
+      "buffers": [{"uri": "URI", "byteLength": 80}],
+      "bufferViews": [{"buffer": 0, "byteLength": 36, "byteStride": PSTRIDE},
+                      {"buffer": 0, "byteOffset": 36, "byteLength": 36, "byteStride": NSTRIDE},
+                      {"buffer": 0, "byteOffset": 72, "byteLength": 8}],
+      "accessors": [{"bufferView": 0, "componentType": 5126, "count": PCOUNT, "type": "VEC3",
+                     "min": [0, 0, 0], "max": [1, 1, 0]},
+                    {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
+                    {"bufferView": 2, "componentType": ITYPE, "count": 3, "type": "SCALAR"}]
+    }"#;
+    let file = |subs: &[(&str, &str)]| {
+        let defaults = [
+            ("URI", "lies.bin"),
+            ("PSTRIDE", "12"),
+            ("NSTRIDE", "12"),
+            ("PCOUNT", "3"),
+            ("ITYPE", "5123"),
+        ];
+        let mut json = template.to_owned();
+        for (key, default) in defaults {
+            let value = subs
+                .iter()
+                .find(|(k, _)| *k == key)
+                .map_or(default, |s| s.1);
+            json = json.replace(key, value);
+        }
+        json
+    };
+    let load = |what: &str, json: &str| {
+        let path = scratch(&format!("lies-{}.gltf", what.replace(' ', "_")));
+        std::fs::write(&path, json).unwrap();
+        std::panic::catch_unwind(|| Scene::load_gltf(&path))
+            .unwrap_or_else(|_| panic!("{what}: loading panicked"))
+    };
+    // As written, the file loads: each case below fails for its one change.
+    assert_eq!(load("as written", &file(&[])).unwrap().triangle_count(), 1);
+    // Each: what it is, its one change to the template, what its error must say.
+    type Case<'a> = (&'a str, &'a [(&'a str, &'a str)], &'a str);
+    let cases: [Case; 6] = [
+        ("float indices", &[("ITYPE", "5126")], "unsigned scalars"),
+        (
+            "signed byte indices",
+            &[("ITYPE", "5120")],
+            "unsigned scalars",
+        ),
+        (
+            "a position stride of 4",
+            &[("PSTRIDE", "4")],
+            "a stride of 4",
+        ),
+        ("a normal stride of 8", &[("NSTRIDE", "8")], "a stride of 8"),
+        ("a buffer name not UTF-8", &[("URI", "%FF.bin")], "UTF-8"),
+        ("no positions", &[("PCOUNT", "0")], "no elements"),
+    ];
+    for (what, subs, says) in cases {
+        match load(what, &file(subs)) {
+            Err(e @ Error::Gltf { .. }) => {
+                let e = e.to_string();
+                assert!(e.contains("lies-") && e.contains(says), "{what}: {e}")
+            }
+            r => panic!("{what}: {:?}", r.map(|s| s.triangle_count())),
+        }
+    }
+}
+
 fn bytemuck_cast(p: &[[f32; 3]]) -> Vec<u8> {
     p.iter().flatten().flat_map(|f| f.to_le_bytes()).collect()
 }
