@@ -13,8 +13,8 @@ pub struct GpuContext {
     /// Optional features enabled on the device (timestamp queries, adapter-specific
     /// format features) where the adapter has them.
     pub features: wgpu::Features,
-    /// How the G-buffer pass writes its float targets on this adapter
-    /// ([`GBufferFormats::for_adapter`]).
+    /// How the G-buffer pass writes its float targets on this device
+    /// ([`GBufferFormats::for_device`]).
     pub gbuffer_formats: GBufferFormats,
 }
 

@@ -309,7 +309,7 @@ pub struct GBufferPass {
 impl GBufferPass {
     /// Builds the pipelines (G-buffer and depth peeling) on `device`, writing its float
     /// targets as `formats` says: [`GpuContext::gbuffer_formats`] for a
-    /// [`GpuContext`]'s device, [`GBufferFormats::for_adapter`] for your own.
+    /// [`GpuContext`]'s device, [`GBufferFormats::for_device`] for your own.
     pub fn new(device: &wgpu::Device, formats: GBufferFormats) -> Result<Self> {
         use crate::layout::{
             compute_pipeline, layouts, storage, storage_texture, texture, uniform,

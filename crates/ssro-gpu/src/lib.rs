@@ -1,8 +1,8 @@
 //! # ssro-gpu
 //!
-//! The GPU backend of ssro on wgpu. Three passes, each a WGSL file in the top-level
-//! `shaders/` sharing `common.wgsl`, which mirrors `ssro_core`'s per-pixel functions
-//! name for name:
+//! The GPU backend of ssro on wgpu. Four passes, each a WGSL file in the top-level
+//! `shaders/`; the SSRO pass and the composite share `common.wgsl`, which mirrors
+//! `ssro_core`'s per-pixel functions name for name:
 //!
 //! - [`GBufferPass`] (`gbuffer.wgsl`): rasterizes a scene into linear depth, view-space
 //!   normal and material index at pixel centres, without back-face culling. Where the
@@ -16,6 +16,13 @@
 //!   nothing per frame, [`SsroPass::bind`] once and [`SsroPass::dispatch`]. It skips empty
 //!   space with min-depth tiles, as the CPU pass does, with the same results.
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
+//! - [`DenoisePass`] (`denoise.wgsl`): the edge-aware filter that grades jittered binary
+//!   visibility, as `ssro_cpu::denoise` does, on a G-buffer of this crate's formats
+//!   ([`UploadedGBuffer`]).
+//!
+//! Native only, for now: making a pass or a binding blocks (`pollster`) on wgpu's error
+//! scope, whose answer a browser's WebGPU gives only through its event loop (not tried
+//! here).
 //!
 //! [`GpuContext`] makes a headless device on any adapter (honouring `WGPU_BACKEND` and
 //! `WGPU_ADAPTER_NAME`), or wraps yours ([`GpuContext::from_device`]); [`Renderer`] runs

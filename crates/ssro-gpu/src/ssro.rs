@@ -113,16 +113,24 @@ impl InputDecode {
     }
 }
 
-/// The user's textures for one dispatch.
+/// The user's textures for one dispatch: 2D views (`TextureViewDimension::D2`, one array
+/// layer) of the size the [`SsroConstants`] describe, single-sampled (resolve a
+/// multisampled depth buffer first; wgpu binds no multisampled texture here). The
+/// inputs need `TextureUsages::TEXTURE_BINDING`, and are read with `textureLoad` at the
+/// view's first mip level.
 pub struct SsroInputs<'a> {
-    /// Depth, as described by `depth` in [`SsroPass::record`]; bound as an unfilterable
-    /// float texture (depth formats included), read with `textureLoad`.
+    /// Depth, as [`InputDecode`]'s [`DepthInput`] says it is encoded; bound as an
+    /// unfilterable float texture. A depth format with stencil (`Depth24PlusStencil8`,
+    /// `Depth32FloatStencil8`) needs a view of its depth aspect alone
+    /// (`TextureAspect::DepthOnly`).
     pub depth: &'a wgpu::TextureView,
-    /// Normals, as described by `normal`.
+    /// Normals, as [`InputDecode`]'s [`NormalInput`] and unorm flag say they are encoded,
+    /// in `xyz`.
     pub normal: &'a wgpu::TextureView,
-    /// Output: an `R32Float` texture with `STORAGE_BINDING` usage, the same size as the
-    /// inputs. Receives `Visibility::code() / 255`: 1.0 visible, 0.0 occluded, 128/255
-    /// no surface.
+    /// Output: a [`VISIBILITY_FORMAT`] (`R32Float`) texture with `STORAGE_BINDING` usage
+    /// (add `TEXTURE_BINDING` to read it in your own passes), a view of one mip level.
+    /// Receives `Visibility::code() / 255`: 1.0 visible, 0.0 occluded, 128/255 no
+    /// surface.
     pub output: &'a wgpu::TextureView,
     /// The second depth layer (linear depth of the next surface behind the first, 0 where
     /// none; any float format), required when the constants ask for it
@@ -222,7 +230,9 @@ pub struct SsroPass {
     pub sparse_first: bool,
 }
 
-/// The storage format of the visibility output.
+/// The storage format of the visibility output. `R32Float` is not filterable unless the
+/// device enables `Features::FLOAT32_FILTERABLE`: read it with `textureLoad`, or copy it
+/// into a filterable format, to upsample or blur it with a sampler.
 pub const VISIBILITY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 
 impl SsroPass {
@@ -287,8 +297,9 @@ impl SsroPass {
     }
 
     /// Records the SSRO dispatch into `encoder`. `constants` (from
-    /// [`SsroConstants::new`]) fixes the image size; the textures in `inputs` must have
-    /// that size.
+    /// [`SsroConstants::new`]) fixes the image size; a texture of `inputs` with no mip
+    /// level of that size is a `SizeMismatch`, and a wrong format or usage a
+    /// [`GpuError::Validation`].
     ///
     /// Each call makes its own three small uniform buffers and bind group, so any number
     /// of dispatches can be recorded before one submit. A renderer that dispatches on the
