@@ -72,6 +72,19 @@ impl EnvMap {
 
     /// Wraps existing texels, checking size and that every value is finite and >= 0.
     pub fn from_texels(width: u32, height: u32, texels: Vec<Vec3>) -> Result<Self> {
+        let map = EnvMap {
+            width,
+            height,
+            texels,
+        };
+        map.validate()?;
+        Ok(map)
+    }
+
+    /// [`EnvMap::from_texels`]'s checks, for a map whose public fields were filled by
+    /// hand: a size of at least one texel, one texel per pixel, each finite and >= 0.
+    pub fn validate(&self) -> Result<()> {
+        let (width, height, texels) = (self.width, self.height, &self.texels);
         crate::camera::validate_resolution(width, height)?;
         if texels.len() != (width as usize) * (height as usize) {
             return Err(Error::SizeMismatch(format!(
@@ -89,11 +102,7 @@ impl EnvMap {
                 format!("texel {bad} is {} (must be finite and >= 0)", texels[bad]),
             ));
         }
-        Ok(EnvMap {
-            width,
-            height,
-            texels,
-        })
+        Ok(())
     }
 
     /// Loads an equirectangular image: Radiance `.hdr` and OpenEXR as linear radiance,

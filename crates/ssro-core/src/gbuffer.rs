@@ -173,6 +173,7 @@ impl GBuffer {
     /// surface. With [`GBuffer::write_normal_exr`] these are the exact SSRO inputs.
     pub fn write_depth_exr(&self, path: &Path) -> crate::Result<()> {
         use exr::prelude::*;
+        self.validate_layout()?;
         let w = self.width as usize;
         let depth = SpecificChannels::build()
             .with_channel("Z")
@@ -185,6 +186,7 @@ impl GBuffer {
 
     /// Writes the view-space normals as OpenEXR float `R G B`.
     pub fn write_normal_exr(&self, path: &Path) -> crate::Result<()> {
+        self.validate_layout()?;
         let w = self.width as usize;
         exr::prelude::write_rgb_file(path, w, self.height as usize, |x, y| {
             let n = self.normal[y * w + x];

@@ -426,6 +426,42 @@ fn gbuffer_validation_rejects_nans_and_size_mismatches() {
     g.depth[5] = 0.0;
     g.depth.pop();
     assert!(matches!(g.validate(), Err(Error::SizeMismatch(_))));
+    // Written out, such a G-buffer is the same error, and no file.
+    let path = scratch("short-depth.exr");
+    let _ = std::fs::remove_file(&path);
+    let short_normals = GBuffer {
+        normal: vec![Vec3::Z; 3],
+        ..GBuffer::empty(4, 4).unwrap()
+    };
+    assert!(matches!(
+        g.write_depth_exr(&path),
+        Err(Error::SizeMismatch(_))
+    ));
+    assert!(matches!(
+        short_normals.write_normal_exr(&path),
+        Err(Error::SizeMismatch(_))
+    ));
+    assert!(!path.exists());
+    // An environment map filled by hand is checked as one made by `from_texels`.
+    let env = EnvMap::from_fn(8, 4, |_| Vec3::ONE).unwrap();
+    env.validate().unwrap();
+    for bad in [
+        EnvMap {
+            width: 0,
+            height: 0,
+            texels: vec![],
+        },
+        EnvMap {
+            texels: vec![Vec3::ONE; 31],
+            ..env.clone()
+        },
+        EnvMap {
+            texels: vec![Vec3::NAN; 32],
+            ..env.clone()
+        },
+    ] {
+        assert!(bad.validate().is_err(), "{}x{}", bad.width, bad.height);
+    }
     assert!(GBuffer::empty(0, 4).is_err());
     assert!(GBuffer::empty(4, 1 << 20).is_err());
 }

@@ -264,6 +264,7 @@ pub fn composite(
     g.validate_layout()?;
     visibility.validate_for(g.width, g.height, "the G-buffer")?;
     camera.validate()?;
+    env.validate()?;
     // The camera places each pixel's ray: one of another size would shade the wrong one.
     if (camera.width, camera.height) != (g.width, g.height) {
         return Err(Error::SizeMismatch(format!(

@@ -336,6 +336,13 @@ fn composite_and_denoise_refuse_what_does_not_fit() {
         shade(&g, &vis, &other),
         Err(ssro_core::Error::SizeMismatch(_))
     ));
+    // An environment map of no texels, built by hand (every pixel here shows the sky).
+    let empty = EnvMap {
+        width: 0,
+        height: 0,
+        texels: vec![],
+    };
+    assert!(composite(&g, &vis, &[], &cam, &empty, &sh, Vec3::ZERO).is_err());
 }
 
 /// A step wider than the image is valid (finite and positive), and a march of it reads

@@ -54,6 +54,7 @@ impl CompositePass {
     /// `textureLoad` and filtered in the shader exactly as `EnvMap::sample` does) and the
     /// materials.
     pub fn new(ctx: &GpuContext, env: &EnvMap, sh: Sh9, materials: &[Material]) -> Result<Self> {
+        env.validate()?;
         let device = &ctx.device;
         let module = crate::shaders::create(device, "composite")?;
         let env_tex = texture(
