@@ -67,13 +67,19 @@ pub struct Mesh {
     pub material: u32,
 }
 
+/// The largest magnitude of a position's coordinate that [`Mesh::validate`] takes. The
+/// BVH's arithmetic squares extents: at 3e19 (where a square passes `f32::MAX`) obvhs's
+/// build panicked in a test, at 1e19 it did not; 1e18 leaves a margin.
+pub const MAX_COORDINATE: f32 = 1e18;
+
 impl Mesh {
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.indices.len() / 3
     }
 
-    /// Checks indices, finiteness and that normals match positions.
+    /// Checks indices, finiteness (positions within [`MAX_COORDINATE`]) and that normals
+    /// match positions.
     pub fn validate(&self, materials: usize) -> Result<()> {
         let bad = |m: String| Error::EmptyScene(format!("mesh `{}`: {m}", self.name));
         if !self.indices.len().is_multiple_of(3) {
@@ -96,6 +102,15 @@ impl Mesh {
             .any(|p| !p.is_finite())
         {
             return Err(bad("a position or normal is not finite".into()));
+        }
+        if let Some(p) = self
+            .positions
+            .iter()
+            .find(|p| p.abs().max_element() > MAX_COORDINATE)
+        {
+            return Err(bad(format!(
+                "position {p} lies beyond {MAX_COORDINATE:e} on an axis"
+            )));
         }
         if self.material as usize >= materials {
             return Err(bad(format!("material {} out of range", self.material)));

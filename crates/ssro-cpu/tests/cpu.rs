@@ -370,3 +370,37 @@ fn a_step_wider_than_the_image_marches_without_overflow() {
         }
     }
 }
+
+/// Positions far out (finite, but whose squares pass `f32::MAX`) are the scene's error,
+/// where obvhs's build panicked (at 3e19 and 1e30); at the largest taken, 1e18, the
+/// scene builds, renders and traces.
+#[test]
+fn positions_beyond_the_largest_coordinate_are_an_error_not_a_panic() {
+    let scene_reaching = |big: f32| {
+        let mut far = wall(-2.0, -1.0, 1.0, 1.0, 0);
+        far.positions[2] = Vec3::new(big, big, -big);
+        Scene {
+            meshes: vec![far, wall(-4.0, -2.0, 2.0, 2.0, 0)],
+            materials: vec![material(false)],
+            ..Default::default()
+        }
+    };
+    let cam = camera(
+        Vec3::new(0.0, 0.5, 3.0),
+        Vec3::new(0.0, 0.5, 0.0),
+        16,
+        16,
+        45.0,
+    );
+    let bvh = SceneBvh::build(&scene_reaching(ssro_core::scene::MAX_COORDINATE)).unwrap();
+    let g = render_gbuffer(&bvh, &cam, None).unwrap();
+    reference_visibility(&bvh, &g, &cam, 10.0, ssro_cpu::Progress::None).unwrap();
+    for big in [3e19, 1e30, f32::MAX] {
+        let r = std::panic::catch_unwind(|| SceneBvh::build(&scene_reaching(big)).map(drop));
+        match r {
+            Ok(Err(e)) => assert!(e.to_string().contains("beyond"), "{big}: {e}"),
+            Ok(Ok(())) => panic!("{big}: built"),
+            Err(_) => panic!("{big}: the build panicked"),
+        }
+    }
+}
