@@ -723,35 +723,14 @@ fn the_gpu_filter_refuses_what_the_cpu_filter_refuses() {
         "a radius above the largest"
     );
     assert_eq!(run(&short, &good), (false, false), "a short visibility map");
-    // And a kept binding refuses the radius in `update` and keeps its own.
+    // A kept binding refuses the radius in `update` as `bind` does, and `bind` a view of
+    // another size.
     let up = ssro_gpu::upload_gbuffer(&ctx, &g).unwrap();
-    let t = |label| {
-        ctx.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some(label),
-            size: wgpu::Extent3d {
-                width: 32,
-                height: 24,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        })
-    };
-    let [v, o] = [t("visibility"), t("graded")].map(|t| t.create_view(&Default::default()));
+    let storage = wgpu::TextureUsages::STORAGE_BINDING;
+    let t = |w| tex(&ctx, w, 24, wgpu::TextureFormat::R32Float, storage);
+    let [v, o, small] = [t(32), t(32), t(16)].map(|t| t.create_view(&Default::default()));
     let mut binding = filter.bind(&ctx.device, &up, &v, &o, &good).unwrap();
     assert!(filter.update(&ctx.queue, &mut binding, &wide).is_err());
     assert!(filter.bind(&ctx.device, &up, &v, &o, &wide).is_err());
-    let small = tex(
-        &ctx,
-        16,
-        24,
-        wgpu::TextureFormat::R32Float,
-        wgpu::TextureUsages::STORAGE_BINDING,
-    );
-    let small = small.create_view(&Default::default());
     assert!(filter.bind(&ctx.device, &up, &v, &small, &good).is_err());
 }
