@@ -223,8 +223,9 @@ pub fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
     (r, t.elapsed().as_secs_f64() * 1e3)
 }
 
-/// Writes files whole or not at all: each is written to a hidden temporary name in the
-/// same directory and renamed into place only once complete.
+/// Writes files whole or not at all (`ssro_core::files::write_whole`): each is written
+/// to a hidden temporary name in the same directory, flushed, and renamed into place
+/// only once complete.
 pub struct OutDir {
     dir: PathBuf,
 }
@@ -244,24 +245,10 @@ impl OutDir {
         let parent = final_path.parent().unwrap_or(&self.dir).to_owned();
         std::fs::create_dir_all(&parent)
             .with_context(|| format!("creating {}", parent.display()))?;
-        let file = final_path
-            .file_name()
-            .and_then(|f| f.to_str())
-            .unwrap_or("out");
-        let ext = Path::new(file)
-            .extension()
-            .and_then(|e| e.to_str())
-            .unwrap_or("tmp");
-        // Keep the extension last: the image encoders pick the format from it.
-        let tmp = parent.join(format!(".{file}.partial.{ext}"));
-        let r = write(&tmp).and_then(|()| {
-            std::fs::rename(&tmp, &final_path)
-                .with_context(|| format!("renaming into {}", final_path.display()))
-        });
-        if r.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        r.map(|()| final_path)
+        ssro_core::files::write_whole(&final_path, write, |e| {
+            anyhow::Error::new(e).context(format!("writing {}", final_path.display()))
+        })?;
+        Ok(final_path)
     }
 
     pub fn png_rgb(&self, name: &str, w: u32, h: u32, rgb: Vec<u8>) -> Result<PathBuf> {

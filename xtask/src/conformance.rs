@@ -115,7 +115,9 @@ pub fn run(args: &ConformanceArgs) -> Result<()> {
             bail!("the suite failed; no baseline recorded");
         }
         let path = baseline_path();
-        std::fs::write(&path, serde_json::to_string_pretty(&recorded)? + "\n")?;
+        let json = serde_json::to_string_pretty(&recorded)? + "\n";
+        ssro_core::files::write_whole(&path, |tmp| std::fs::write(tmp, &json), |e| e)
+            .with_context(|| format!("writing {}", path.display()))?;
         println!("recorded {}", path.display());
     }
     if !status.success() {

@@ -141,15 +141,24 @@ pub fn output_dir() -> PathBuf {
     target.join("conformance")
 }
 
-/// Writes a PNG whole or not at all (temporary name, then rename).
-pub fn save_png(img: &RgbImage, path: &std::path::Path) -> Result<()> {
+/// Writes `path` whole or not at all (`ssro_core::files::write_whole`), making its
+/// directory; errors name the file.
+fn write_file(
+    path: &std::path::Path,
+    write: impl FnOnce(&std::path::Path) -> Result<()>,
+) -> Result<()> {
+    let named = |e: anyhow::Error| e.context(format!("writing {}", path.display()));
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir).map_err(|e| named(e.into()))?;
     }
-    let tmp = path.with_extension("partial.png");
-    img.save_with_format(&tmp, image::ImageFormat::Png)?;
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    ssro_core::files::write_whole(path, write, |e| e.into()).map_err(named)
+}
+
+/// Writes a PNG whole or not at all.
+pub fn save_png(img: &RgbImage, path: &std::path::Path) -> Result<()> {
+    write_file(path, |tmp| {
+        Ok(img.save_with_format(tmp, image::ImageFormat::Png)?)
+    })
 }
 
 /// Compares and, on failure, writes expected | difference | actual and the report, and
@@ -161,20 +170,26 @@ pub fn check(
     options: DiffOptions,
 ) -> Result<DiffReport> {
     let report = diff(name, expected, actual, options)?;
+    let dir = output_dir().join("failures").join(name);
+    // A failure's files are this run's alone: an earlier failure's go, and with a pass
+    // no failure is left on disk.
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)
+            .map_err(|e| anyhow::Error::new(e).context(format!("clearing {}", dir.display())))?;
+    }
     if report.passed {
         return Ok(report);
     }
-    let dir = output_dir().join("failures").join(name);
     save_png(expected, &dir.join("expected.png"))?;
     save_png(
         &heatmap(expected, actual, options.tolerance),
         &dir.join("difference.png"),
     )?;
     save_png(actual, &dir.join("actual.png"))?;
-    std::fs::write(
-        dir.join("report.json"),
-        serde_json::to_string_pretty(&report)? + "\n",
-    )?;
+    let json = serde_json::to_string_pretty(&report)? + "\n";
+    write_file(&dir.join("report.json"), |tmp| {
+        Ok(std::fs::write(tmp, &json)?)
+    })?;
     let msg = format!(
         "{name}: {} pixels ({:.4}%) differ by more than {} (budget {:.4}%), max difference {}.\n  expected:   {}\n  difference: {}\n  actual:     {}\n  report:     {}",
         report.differing,

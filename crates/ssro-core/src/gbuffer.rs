@@ -170,29 +170,32 @@ impl GBuffer {
     }
 
     /// Writes the linear depth as OpenEXR: one float channel `Z`, 0 where there is no
-    /// surface. With [`GBuffer::write_normal_exr`] these are the exact SSRO inputs.
+    /// surface, whole or not at all. With [`GBuffer::write_normal_exr`] these are the
+    /// exact SSRO inputs.
     pub fn write_depth_exr(&self, path: &Path) -> crate::Result<()> {
         use exr::prelude::*;
         self.validate_layout()?;
         let w = self.width as usize;
-        let depth = SpecificChannels::build()
-            .with_channel("Z")
-            .with_pixel_fn(|p: Vec2<usize>| (self.depth[p.y() * w + p.x()],));
-        Image::from_channels((w, self.height as usize), depth)
-            .write()
-            .to_file(path)
-            .map_err(|e| exr_error(path, "write", e))
+        write_exr(path, |tmp| {
+            let depth = SpecificChannels::build()
+                .with_channel("Z")
+                .with_pixel_fn(|p: Vec2<usize>| (self.depth[p.y() * w + p.x()],));
+            Image::from_channels((w, self.height as usize), depth)
+                .write()
+                .to_file(tmp)
+        })
     }
 
-    /// Writes the view-space normals as OpenEXR float `R G B`.
+    /// Writes the view-space normals as OpenEXR float `R G B`, whole or not at all.
     pub fn write_normal_exr(&self, path: &Path) -> crate::Result<()> {
         self.validate_layout()?;
         let w = self.width as usize;
-        exr::prelude::write_rgb_file(path, w, self.height as usize, |x, y| {
-            let n = self.normal[y * w + x];
-            (n.x, n.y, n.z)
+        write_exr(path, |tmp| {
+            exr::prelude::write_rgb_file(tmp, w, self.height as usize, |x, y| {
+                let n = self.normal[y * w + x];
+                (n.x, n.y, n.z)
+            })
         })
-        .map_err(|e| exr_error(path, "write", e))
     }
 
     /// Reads back what [`GBuffer::write_depth_exr`] and [`GBuffer::write_normal_exr`] wrote (materials are not stored: 0 on
@@ -238,6 +241,18 @@ impl GBuffer {
         }
         Self::from_depth_normal(res.x() as u32, res.y() as u32, depth, normal)
     }
+}
+
+/// An OpenEXR file written whole or not at all ([`crate::files::write_whole`]).
+fn write_exr(path: &Path, write: impl FnOnce(&Path) -> Result<(), ExrError>) -> crate::Result<()> {
+    crate::files::write_whole(
+        path,
+        |tmp| write(tmp).map_err(|e| exr_error(path, "write", e)),
+        |e| Error::Image {
+            path: path.to_owned(),
+            message: format!("cannot write: {e}"),
+        },
+    )
 }
 
 fn exr_error(path: &Path, what: &str, e: ExrError) -> Error {

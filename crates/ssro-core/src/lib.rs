@@ -13,6 +13,7 @@ pub mod builtin;
 pub mod camera;
 pub mod envmap;
 mod error;
+pub mod files;
 pub mod gbuffer;
 pub mod params;
 pub mod scene;

@@ -485,3 +485,31 @@ fn gbuffer_round_trips_through_openexr_exactly() {
         }
     }
 }
+
+/// `files::write_whole`: a write that fails, even after writing part of the file, leaves
+/// the old file as it was and no temporary one; one that succeeds replaces it.
+#[test]
+fn files_are_written_whole_or_not_at_all() {
+    use ssro_core::files::{partial_path, write_whole};
+    let path = scratch("whole.txt");
+    std::fs::write(&path, "old").unwrap();
+    let r: Result<(), std::io::Error> = write_whole(
+        &path,
+        |tmp| {
+            std::fs::write(tmp, "half of the ne")?;
+            Err(std::io::Error::other("the disk is full"))
+        },
+        |e| e,
+    );
+    assert!(r.is_err());
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+    assert!(!partial_path(&path).exists(), "the temporary file is left");
+    write_whole(&path, |tmp| std::fs::write(tmp, "new"), |e| e).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "new");
+    assert!(!partial_path(&path).exists());
+    // A write that makes no file is an error, not a missing file under the name.
+    let none = scratch("never.txt");
+    let _ = std::fs::remove_file(&none);
+    assert!(write_whole(&none, |_| Ok(()), |e| e).is_err());
+    assert!(!none.exists());
+}
