@@ -277,11 +277,15 @@ pub struct FrameComparison {
     pub silhouette_fraction: f64,
     /// Of those, pixels that are not on a silhouette of either frame: must be none.
     pub off_silhouette: Vec<(u32, u32)>,
-    /// Largest relative depth difference over pixels where both have a surface and
-    /// the pixel is not a silhouette pixel.
+    /// Largest relative depth difference over pixels where both have a surface within
+    /// [`DEPTH_REL`] of each other and the pixel is not a silhouette pixel: reported, not
+    /// checked (what passes `DEPTH_REL` counts in `off_silhouette`).
     pub depth_max_rel: f64,
     /// Visibility agreement on pixels where both have a surface.
     pub visibility_agreement: f64,
+    /// Pixels where the frame's visibility and its own G-buffer disagree on whether there
+    /// is a surface (a verdict without a surface, or no verdict on one): must be none.
+    pub visibility_coverage_errors: u64,
     /// The same count as `silhouette_fraction` for the second depth layers, when both
     /// frames have one.
     pub layer2_edge_fraction: Option<f64>,
@@ -393,11 +397,17 @@ pub fn compare_frames(gold: &Gold, g: &GBuffer, vis: &VisibilityMap) -> FrameCom
         .agreement(vis)
         .map(|a| a.fraction())
         .unwrap_or(0.0);
+    let verdict = |c: u8| c == Visibility::Visible.code() || c == Visibility::Occluded.code();
+    let coverage_errors = (0..g.len().min(vis.data.len()))
+        .filter(|&i| verdict(vis.data[i]) != g.has_surface(i))
+        .count()
+        + g.len().abs_diff(vis.data.len());
     FrameComparison {
         silhouette_fraction: sil as f64 / gg.len() as f64,
         off_silhouette: off,
         depth_max_rel: max_rel,
         visibility_agreement: agreement,
+        visibility_coverage_errors: coverage_errors as u64,
         layer2_edge_fraction: sil2,
         layer2_off_edge: off2,
     }
@@ -414,6 +424,9 @@ pub struct Accuracy {
     pub false_visible: f64,
     /// Intersection over union of the occluded sets.
     pub iou_occluded: f64,
+    /// Pixels with a verdict in one map only, over all pixels (`Agreement::one_sided`):
+    /// 0 on one G-buffer, silhouettes alone for a frame against another's reference.
+    pub one_sided: f64,
 }
 
 /// Compares an SSRO visibility with the reference.
@@ -432,6 +445,7 @@ pub fn accuracy(ssro: &VisibilityMap, reference: &VisibilityMap) -> Result<Accur
         false_occluded: a.false_occluded as f64 / s,
         false_visible: a.false_visible as f64 / s,
         iou_occluded: if union > 0.0 { both_occ / union } else { 1.0 },
+        one_sided: a.one_sided as f64 / ssro.data.len().max(1) as f64,
     })
 }
 

@@ -155,10 +155,18 @@ fn check_denoise(backend: Backend, name: &str) {
             ssro_gpu::denoise_on_gbuffer(ctx, &pass, g, &gold.visibility, &p).unwrap()
         }
     };
+    assert_eq!(got.len(), spec.len(), "one graded value a pixel");
+    // A NaN is the largest difference of all (`f32::max` would pass over it).
     let worst = spec
         .iter()
         .zip(&got)
-        .map(|(a, b)| (a - b).abs())
+        .map(|(a, b)| {
+            if b.is_finite() {
+                (a - b).abs()
+            } else {
+                f32::INFINITY
+            }
+        })
         .fold(0.0f32, f32::max);
     eprintln!(
         "{name}/{}: denoise differs from the spec by at most {worst:.2e}",
@@ -167,7 +175,7 @@ fn check_denoise(backend: Backend, name: &str) {
     // Same formulas; only the order of a few float operations may differ on a GPU.
     assert!(worst <= 1e-4, "denoise differs by {worst}");
     assert!(
-        spec.iter().any(|v| *v > 0.0 && *v < 1.0),
+        got.iter().any(|v| *v > 0.0 && *v < 1.0),
         "the filter grades something"
     );
 }
@@ -209,6 +217,18 @@ fn check_reference(backend: Backend, name: &str) {
             "reference_ms": gold.reference_ms,
             "adapter": adapter,
         }),
+    );
+    // The verdicts cover the surface: on the gold G-buffer exactly, and on the GPU's own
+    // frame but for its silhouettes (as `frame::gpu` holds them).
+    let one_sided_budget = match backend {
+        Backend::Cpu => 0.0,
+        Backend::Gpu => 5e-3,
+    };
+    assert!(
+        acc.one_sided <= one_sided_budget,
+        "{name}/{}: {:.4} of the pixels have a verdict in one map only",
+        tag(backend),
+        acc.one_sided
     );
     if run::recording_baseline() {
         return;
@@ -263,10 +283,10 @@ fn check_frame(backend: Backend, name: &str) {
         "silhouette differences {:.4}",
         cmp.silhouette_fraction
     );
-    assert!(
-        cmp.depth_max_rel <= run::DEPTH_REL as f64,
-        "depth differs by {:.2e}",
-        cmp.depth_max_rel
+    // Depth away from silhouettes is held to DEPTH_REL by `off_silhouette` above.
+    assert_eq!(
+        cmp.visibility_coverage_errors, 0,
+        "the visibility and its own G-buffer disagree on where there is a surface"
     );
     assert!(
         cmp.visibility_agreement >= 0.995,

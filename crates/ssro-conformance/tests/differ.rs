@@ -75,36 +75,20 @@ fn a_perturbed_image_fails_and_writes_its_diff() {
 #[test]
 fn differences_within_tolerance_or_budget_pass() {
     let expected = gradient();
-    let mut actual = expected.clone();
-    actual
-        .pixels_mut()
-        .for_each(|p| p.0[0] = p.0[0].saturating_add(2));
-    assert!(
-        diff(
-            "tol",
-            &expected,
-            &actual,
-            DiffOptions {
-                tolerance: 2,
-                budget: 0.0
-            }
-        )
-        .unwrap()
-        .passed
-    );
-    assert!(
-        !diff(
-            "tol",
-            &expected,
-            &actual,
-            DiffOptions {
-                tolerance: 1,
-                budget: 0.5
-            }
-        )
-        .unwrap()
-        .passed
-    );
+    // Each channel alone: a differ that compared only some would pass one of these.
+    for channel in 0..3 {
+        let mut actual = expected.clone();
+        actual
+            .pixels_mut()
+            .for_each(|p| p.0[channel] = p.0[channel].saturating_add(2));
+        let passes = |tolerance, budget| {
+            diff("tol", &expected, &actual, DiffOptions { tolerance, budget })
+                .unwrap()
+                .passed
+        };
+        assert!(passes(2, 0.0), "channel {channel}: within the tolerance");
+        assert!(!passes(1, 0.5), "channel {channel}: beyond the tolerance");
+    }
     let mut one = expected.clone();
     one.put_pixel(3, 3, Rgb([255, 0, 0]));
     assert!(

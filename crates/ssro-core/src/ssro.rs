@@ -1012,6 +1012,10 @@ pub struct Agreement {
     pub false_occluded: u64,
     /// Visible in `self`, occluded in the other (false visibility).
     pub false_visible: u64,
+    /// Pixels with a verdict in one map only (the other has no surface there, or a
+    /// value that is no [`Visibility`] code): left out of `surface`, and 0 for two maps
+    /// of one G-buffer. A map that lost its verdicts shows here, not in `fraction`.
+    pub one_sided: u64,
 }
 
 impl Agreement {
@@ -1067,11 +1071,15 @@ impl VisibilityMap {
         for (&x, &y) in self.data.iter().zip(&other.data) {
             let (x, y) = (Visibility::from_code(x), Visibility::from_code(y));
             use Visibility::{Occluded, Visible};
+            let verdict = |v: Option<Visibility>| matches!(v, Some(Visible | Occluded));
             match (x, y) {
                 (Some(Visible), Some(Visible)) | (Some(Occluded), Some(Occluded)) => a.agree += 1,
                 (Some(Occluded), Some(Visible)) => a.false_occluded += 1,
                 (Some(Visible), Some(Occluded)) => a.false_visible += 1,
-                _ => continue,
+                _ => {
+                    a.one_sided += u64::from(verdict(x) != verdict(y));
+                    continue;
+                }
             }
             a.surface += 1;
         }
