@@ -24,7 +24,9 @@ pub use run::Backend;
 
 /// Expands one test body into one `#[test]` per backend named in the list:
 /// `conformance_test!(name, [cpu, gpu], |backend| { ... });` makes `name::cpu` and
-/// `name::gpu`, each calling the body with its [`Backend`].
+/// `name::gpu`, each calling the body with its [`Backend`]. A GPU test without an adapter
+/// says so under its own name ([`run::say_skipped`]) and returns (or, with
+/// `SSRO_REQUIRE_GPU=1`, fails).
 #[macro_export]
 macro_rules! conformance_test {
     ($name:ident, [$($backend:ident),+], $body:expr) => {
@@ -35,7 +37,12 @@ macro_rules! conformance_test {
                 #[test]
                 fn $backend() {
                     let f: fn($crate::Backend) = $body;
-                    f($crate::run::backend_from_name(stringify!($backend)));
+                    let backend = $crate::run::backend_from_name(stringify!($backend));
+                    if backend == $crate::Backend::Gpu && $crate::run::gpu().is_none() {
+                        let test = concat!(module_path!(), "::", stringify!($backend));
+                        return $crate::run::say_skipped(test, "no GPU adapter");
+                    }
+                    f(backend);
                 }
             )+
         }

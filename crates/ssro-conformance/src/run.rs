@@ -43,6 +43,13 @@ pub const MARGIN_TEXEL: f32 = 1e-3;
 /// See [`MARGIN_COSINE`].
 pub const MARGIN_RADIUS: f32 = 1e-4;
 
+/// Says on the terminal, past the test harness's capture of what passing tests print,
+/// that `test` did not run and why: a skipped test shows as `ok` in the harness's list.
+pub fn say_skipped(test: &str, why: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "!!!! SKIPPED {test}: {why}");
+}
+
 /// The one GPU context of this process, or `None` (after a loud message) without an
 /// adapter; with `SSRO_REQUIRE_GPU=1` a missing adapter panics instead.
 pub fn gpu() -> Option<&'static GpuContext> {

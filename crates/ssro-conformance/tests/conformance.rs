@@ -17,11 +17,13 @@ use ssro_conformance::{cases, conformance_test};
 use ssro_core::ssro::{denoise_pixel, DenoiseParams};
 use ssro_core::{EdgePolicy, SsroConstants, SsroParams};
 
-/// The case, or `None` with a message when its shared data is missing.
+/// The case, or `None` with a message past the harness's capture when its shared data
+/// is missing.
 fn case(name: &str) -> Option<ssro_conformance::Case> {
     let c = cases::case(name).expect("known case");
     if !c.scene.starts_with("builtin:") && ssro_core::shared_testdata_dir().is_none() {
-        eprintln!("SKIPPED {name}: shared test data not found (set SSRO_TESTDATA)");
+        let why = "shared test data not found (set SSRO_TESTDATA)";
+        run::say_skipped(name, why);
         return None;
     }
     Some(c)

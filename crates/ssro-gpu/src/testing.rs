@@ -18,7 +18,12 @@ pub fn context_or_skip(name: &str) -> Option<GpuContext> {
         }
         Err(e) if gpu_required() => panic!("{name}: SSRO_REQUIRE_GPU is set but: {e}"),
         Err(e) => {
-            eprintln!("\n!!!! SKIPPED {name}: no GPU adapter ({e}). Set SSRO_REQUIRE_GPU=1 to make this a failure.\n");
+            // Past the test harness's capture, which hides what a passing test prints.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "\n!!!! SKIPPED {name}: no GPU adapter ({e}). Set SSRO_REQUIRE_GPU=1 to make this a failure.\n"
+            );
             None
         }
     }
