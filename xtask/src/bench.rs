@@ -1457,6 +1457,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             },
         ),
     ];
+    for (name, _) in charts.iter().filter(|_| !sweeps) {
+        // An earlier run's charts are not this run's.
+        out.remove_stale(name)?;
+    }
     for (name, chart) in charts.iter().filter(|_| sweeps) {
         let img = chart.render();
         out.write(name, |p| {

@@ -245,10 +245,26 @@ impl OutDir {
         let parent = final_path.parent().unwrap_or(&self.dir).to_owned();
         std::fs::create_dir_all(&parent)
             .with_context(|| format!("creating {}", parent.display()))?;
-        ssro_core::files::write_whole(&final_path, write, |e| {
-            anyhow::Error::new(e).context(format!("writing {}", final_path.display()))
-        })?;
+        let named = || format!("writing {}", final_path.display());
+        ssro_core::files::write_whole(
+            &final_path,
+            |tmp| write(tmp).with_context(named),
+            |e| anyhow::Error::new(e).context(named()),
+        )?;
         Ok(final_path)
+    }
+
+    /// Removes `name` where an earlier run left it and this one will not write it (or
+    /// writes it last, as the mark of a finished run), so that the directory never
+    /// shows another run's file as this one's.
+    pub fn remove_stale(&self, name: &str) -> Result<()> {
+        let path = self.dir.join(name);
+        match std::fs::remove_file(&path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(e).with_context(|| format!("removing {}", path.display()))
+            }
+            _ => Ok(()),
+        }
     }
 
     pub fn png_rgb(&self, name: &str, w: u32, h: u32, rgb: Vec<u8>) -> Result<PathBuf> {

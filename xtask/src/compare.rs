@@ -52,13 +52,15 @@ pub fn run(args: &CompareArgs) -> Result<()> {
     let l = args.scene.load()?;
     let constants = SsroConstants::new(&l.params, &l.camera.projection())?;
     let (w, h) = (l.camera.width, l.camera.height);
+    // As `render`: the directory first, and the metrics, written last, gone until then.
+    let out = OutDir::create(&args.out)?;
+    out.remove_stale("metrics.json")?;
     let (bvh, _) = timed(|| SceneBvh::build(&l.scene));
     let bvh = bvh?;
     let cpu = render_frame(Backend::Cpu, &l, &constants, &bvh)?;
     let gpu = render_frame(Backend::Gpu, &l, &constants, &bvh)?;
     let (reference, t_ref) = trace_reference(&l, &bvh, &cpu.gbuffer)?;
 
-    let out = OutDir::create(&args.out)?;
     let (cpu_rgb, gpu_rgb) = (rgb8(&cpu.color, l.exposure), rgb8(&gpu.color, l.exposure));
     for (name, f, rgb) in [("cpu", &cpu, &cpu_rgb), ("gpu", &gpu, &gpu_rgb)] {
         out.png_rgb(&format!("{name}/color.png"), w, h, rgb.clone())?;

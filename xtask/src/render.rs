@@ -164,6 +164,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let l = args.scene.load()?;
     let constants = SsroConstants::new(&l.params, &l.camera.projection())?;
     let (w, h) = (l.camera.width, l.camera.height);
+    // Made before the work, so that an unwritable directory fails at once. The report
+    // goes last: without it the directory holds an unfinished run.
+    let out = OutDir::create(&args.out)?;
+    out.remove_stale("render.json")?;
+    if !args.reference {
+        out.remove_stale("reference_visibility.png")?;
+    }
     eprintln!(
         "{}: {} triangles, {w}x{h}, step {} px, radius {}",
         args.scene.scene,
@@ -182,7 +189,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         None
     };
 
-    let out = OutDir::create(&args.out)?;
     let g = &f.gbuffer;
     out.png_rgb("color.png", w, h, rgb8(&f.color, l.exposure))?;
     out.png_gray("visibility.png", w, h, f.visibility.data.clone())?;

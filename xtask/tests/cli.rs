@@ -90,6 +90,19 @@ fn render_writes_every_file_of_the_frame() {
         vis.into_raw(),
         "visibility recomputed from depth.exr/normal.exr"
     );
+    // Again into the same directory without the reference: the earlier run's reference
+    // image goes, and no partial file is left.
+    let o = render(
+        &["--scene", "builtin:knot", "--width", "96", "--height", "64"],
+        &out,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let again = files(&out);
+    assert!(
+        !again.contains(&"reference_visibility.png".to_owned()),
+        "{again:?}"
+    );
+    assert_eq!(again.len(), 7, "{again:?}");
 }
 
 #[test]
