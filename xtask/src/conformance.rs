@@ -44,7 +44,8 @@ pub fn run(args: &ConformanceArgs) -> Result<()> {
             .unwrap_or_default()
             .to_owned();
         let parts: Vec<&str> = name.trim_end_matches(".json").rsplitn(3, '.').collect();
-        if parts.len() != 3 || !name.ends_with(".json") {
+        // Hidden names are files still being written (`ssro_core::files::partial_path`).
+        if parts.len() != 3 || !name.ends_with(".json") || name.starts_with('.') {
             continue;
         }
         let (kind, backend, case) = (parts[0], parts[1], parts[2]);

@@ -488,9 +488,8 @@ pub fn record_metric(case: &str, backend: Backend, kind: &str, value: &impl Seri
     let write = || -> Result<()> {
         std::fs::create_dir_all(&dir)?;
         let path = dir.join(format!("{case}.{b}.{kind}.json"));
-        let tmp = path.with_extension("partial");
-        std::fs::write(&tmp, serde_json::to_string_pretty(value)? + "\n")?;
-        std::fs::rename(&tmp, &path)?;
+        let json = serde_json::to_string_pretty(value)? + "\n";
+        ssro_core::files::write_whole(&path, |tmp| std::fs::write(tmp, &json), |e| e)?;
         Ok(())
     };
     if let Err(e) = write() {
