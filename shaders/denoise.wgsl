@@ -1,5 +1,6 @@
 // denoise.wgsl: the edge-aware denoise of binary visibility into graded visibility,
-// mirroring ssro_core::ssro::{denoise_weight, denoise_pixel}. A module of its own.
+// mirroring ssro_core::ssro::{denoise_weight, denoise_pixel}. Included after decode.wgsl:
+// depth and normals are read as the SSRO pass reads them.
 
 const NO_SURFACE: f32 = 0.0;
 const GRADED_NO_SURFACE: f32 = -1.0;
@@ -21,6 +22,15 @@ struct DenoiseUniform {
 @group(0) @binding(2) var normal_tex: texture_2d<f32>;
 @group(0) @binding(3) var visibility_tex: texture_2d<f32>;
 @group(0) @binding(4) var out_graded: texture_storage_2d<r32float, write>;
+@group(0) @binding(5) var<uniform> input: InputDecode;
+
+fn load_depth(x: i32, y: i32) -> f32 {
+    return decode_depth(textureLoad(depth_tex, vec2<i32>(x, y), 0).r, input);
+}
+
+fn load_normal(x: i32, y: i32) -> vec3<f32> {
+    return decode_normal(textureLoad(normal_tex, vec2<i32>(x, y), 0).xyz, input);
+}
 
 fn denoise_weight(z_c: f32, n_c: vec3<f32>, z_j: f32, n_j: vec3<f32>) -> f32 {
     let dz = (z_j - z_c) / (u.sigma_depth * z_c);
@@ -37,11 +47,11 @@ fn visible(x: i32, y: i32) -> bool {
 }
 
 fn denoise_pixel(x: i32, y: i32) -> f32 {
-    let z_c = textureLoad(depth_tex, vec2<i32>(x, y), 0).r;
+    let z_c = load_depth(x, y);
     if (!(z_c > NO_SURFACE)) {
         return GRADED_NO_SURFACE;
     }
-    let n_c = normalize(textureLoad(normal_tex, vec2<i32>(x, y), 0).xyz);
+    let n_c = normalize(load_normal(x, y));
     let r = i32(u.radius_px);
     var sum = 0.0;
     var wsum = 0.0;
@@ -52,11 +62,11 @@ fn denoise_pixel(x: i32, y: i32) -> f32 {
             if (xx < 0 || yy < 0 || xx >= i32(u.width) || yy >= i32(u.height)) {
                 continue;
             }
-            let z_j = textureLoad(depth_tex, vec2<i32>(xx, yy), 0).r;
+            let z_j = load_depth(xx, yy);
             if (!(z_j > NO_SURFACE)) {
                 continue;
             }
-            let n_j = normalize(textureLoad(normal_tex, vec2<i32>(xx, yy), 0).xyz);
+            let n_j = normalize(load_normal(xx, yy));
             let wgt = denoise_weight(z_c, n_c, z_j, n_j);
             var v = 0.0;
             if (visible(xx, yy)) {

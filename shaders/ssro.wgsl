@@ -1,29 +1,7 @@
-// ssro.wgsl: the SSRO compute pass. Included after common.wgsl.
+// ssro.wgsl: the SSRO compute pass. Included after common.wgsl and decode.wgsl.
 //
-// Inputs are decoded per InputDecode: depth as linear (R32Float, 0 = no surface) or as a
-// hardware depth buffer (Depth32Float, standard or reversed Z, finite or infinite far),
-// normals in view or world space, signed or packed in [0, 1]. Output: R32Float storage,
-// the Visibility code / 255 (1 visible, 0 occluded, 128/255 no surface).
-
-// Same layout as ssro_gpu::InputDecode (96 bytes).
-struct InputDecode {
-    // 0: linear depth, 1: hardware depth.
-    depth_mode: u32,
-    // 1: reversed Z (near = 1, far = 0).
-    reversed_z: u32,
-    near: f32,
-    // 0.0 for an infinite far plane.
-    far: f32,
-    // 0: view-space normals, 1: world-space normals (rotated by view_from_world).
-    normal_space: u32,
-    // 1: normals stored as n * 0.5 + 0.5 in a unorm format.
-    normal_unorm: u32,
-    _pad0: u32,
-    _pad1: u32,
-    // Columns of the world-to-view rotation (w unused).
-    view_from_world: mat3x4<f32>,
-    _pad2: vec4<f32>,
-}
+// Inputs are decoded per InputDecode (decode.wgsl). Output: R32Float storage, the
+// Visibility code / 255 (1 visible, 0 occluded, 128/255 no surface).
 
 @group(0) @binding(0) var<uniform> c: SsroConstants;
 @group(0) @binding(1) var<uniform> input: InputDecode;
@@ -51,34 +29,8 @@ struct SkipTiles {
 @group(0) @binding(6) var<storage, read_write> tiles: array<f32>;
 @group(0) @binding(7) var<uniform> skip: SkipTiles;
 
-// Linear depth from a hardware depth value; NO_SURFACE at the cleared far plane.
-fn linearize_depth(d: f32, dec: InputDecode) -> f32 {
-    let n = dec.near;
-    let f = dec.far;
-    if (dec.reversed_z != 0u) {
-        if (!(d > 0.0)) {
-            return NO_SURFACE;
-        }
-        if (f == 0.0) {
-            return n / d;
-        }
-        return f * n / (n + d * (f - n));
-    }
-    if (!(d < 1.0)) {
-        return NO_SURFACE;
-    }
-    if (f == 0.0) {
-        return n / (1.0 - d);
-    }
-    return f * n / (f - d * (f - n));
-}
-
 fn load_depth(x: u32, y: u32) -> f32 {
-    let raw = textureLoad(depth_tex, vec2<u32>(x, y), 0).r;
-    if (input.depth_mode == 1u) {
-        return linearize_depth(raw, input);
-    }
-    return raw;
+    return decode_depth(textureLoad(depth_tex, vec2<u32>(x, y), 0).r, input);
 }
 
 fn load_depth2(x: u32, y: u32) -> f32 {
@@ -86,15 +38,7 @@ fn load_depth2(x: u32, y: u32) -> f32 {
 }
 
 fn load_normal(x: u32, y: u32) -> vec3<f32> {
-    var n = textureLoad(normal_tex, vec2<u32>(x, y), 0).xyz;
-    if (input.normal_unorm != 0u) {
-        n = n * 2.0 - 1.0;
-    }
-    if (input.normal_space == 1u) {
-        let m = mat3x3<f32>(input.view_from_world[0].xyz, input.view_from_world[1].xyz, input.view_from_world[2].xyz);
-        n = m * n;
-    }
-    return n;
+    return decode_normal(textureLoad(normal_tex, vec2<u32>(x, y), 0).xyz, input);
 }
 
 // A workgroup marches an 8x8 tile of pixels, each run of 8 invocations a 4x2 block of it

@@ -8,7 +8,7 @@ use crate::error::scoped;
 use crate::layout;
 use crate::textures::{check_views, read_texture, texture, write, UploadedGBuffer};
 use crate::uniform::KeptUniform;
-use crate::{GpuContext, Result};
+use crate::{DepthInput, GpuContext, GpuError, InputDecode, NormalInput, Result};
 
 /// `struct DenoiseUniform` in `denoise.wgsl`.
 #[repr(C)]
@@ -26,6 +26,22 @@ pub struct DenoiseUniform {
     pub normal_squarings: u32,
     /// Padding.
     pub _pad: [u32; 3],
+}
+
+/// A renderer's own textures for one filter: depth and normals as an [`InputDecode`]
+/// describes them (as the SSRO pass reads them, [`crate::SsroInputs`]), the visibility the
+/// SSRO pass wrote (an `R32Float` texture of Visibility codes / 255), and an `R32Float`
+/// storage output of one level. The filter covers the output texture; the other views'
+/// textures must have a level of its size.
+pub struct DenoiseInputs<'a> {
+    /// Depth, decoded as [`InputDecode`]'s [`DepthInput`] says.
+    pub depth: &'a wgpu::TextureView,
+    /// Normals in `xyz`, decoded as [`InputDecode`]'s [`NormalInput`] and unorm flag say.
+    pub normal: &'a wgpu::TextureView,
+    /// The SSRO pass's output.
+    pub visibility: &'a wgpu::TextureView,
+    /// Graded visibility in [0, 1], -1 where there is no surface.
+    pub output: &'a wgpu::TextureView,
 }
 
 /// The denoise compute pipeline.
@@ -51,6 +67,7 @@ impl DenoisePass {
                     float_texture(2),
                     float_texture(3),
                     storage_texture(4, wgpu::TextureFormat::R32Float),
+                    uniform(5, wgpu::ShaderStages::COMPUTE),
                 ],
             );
             DenoisePass { pipeline, layout }
@@ -58,7 +75,8 @@ impl DenoisePass {
     }
 
     /// Records the filter of `visibility` (an `R32Float` texture of Visibility codes / 255,
-    /// as [`crate::SsroPass`] writes) into `output` (`R32Float`, storage).
+    /// as [`crate::SsroPass`] writes) into `output` (`R32Float`, storage), on a G-buffer
+    /// of this crate's formats.
     ///
     /// This makes a uniform buffer and a bind group each call; to filter the same
     /// textures every frame, make them once with [`DenoisePass::bind`] and record with
@@ -78,7 +96,8 @@ impl DenoisePass {
     }
 
     /// Makes the resources of a filter of these textures that later frames reuse: the
-    /// uniform (written from `params`) and the bind group.
+    /// uniforms (written from `params`) and the bind group. The G-buffer is this crate's
+    /// (linear depth, view-space normals); [`DenoisePass::bind_inputs`] takes your own.
     pub fn bind(
         &self,
         device: &wgpu::Device,
@@ -87,14 +106,54 @@ impl DenoisePass {
         output: &wgpu::TextureView,
         params: &DenoiseParams,
     ) -> Result<DenoiseBinding> {
-        params.validate()?;
         let views = [("visibility", Some(visibility)), ("output", Some(output))];
         check_views(&views, gbuffer.width, gbuffer.height, "the G-buffer is")?;
-        let uniform = DenoiseUniform::new(gbuffer.width, gbuffer.height, params);
         let d = gbuffer.depth.create_view(&Default::default());
         let n = gbuffer.normal.create_view(&Default::default());
+        let inputs = DenoiseInputs {
+            depth: &d,
+            normal: &n,
+            visibility,
+            output,
+        };
+        let decode = InputDecode::new(DepthInput::Linear, NormalInput::View, false)?;
+        self.bind_inputs(device, &inputs, &decode, params)
+    }
+
+    /// [`DenoisePass::bind`] on a renderer's own depth and normals, decoded as `decode`
+    /// says (as [`crate::SsroPass::bind`] takes them). The decoding is the binding's:
+    /// for other clip planes or another view rotation, make another.
+    pub fn bind_inputs(
+        &self,
+        device: &wgpu::Device,
+        inputs: &DenoiseInputs,
+        decode: &InputDecode,
+        params: &DenoiseParams,
+    ) -> Result<DenoiseBinding> {
+        params.validate()?;
+        // The filter covers the output, which is a storage view of one level: of a
+        // texture of one level, its size is known.
+        let out = inputs.output.texture();
+        if out.mip_level_count() != 1 {
+            return Err(GpuError::Core(ssro_core::Error::param(
+                "output",
+                format!(
+                    "a texture of {} levels; the filter's output needs one",
+                    out.mip_level_count()
+                ),
+            )));
+        }
+        let (w, h) = (out.width(), out.height());
+        let views = [
+            ("depth", Some(inputs.depth)),
+            ("normal", Some(inputs.normal)),
+            ("visibility", Some(inputs.visibility)),
+        ];
+        check_views(&views, w, h, "the output is")?;
+        let uniform = DenoiseUniform::new(w, h, params);
         scoped(device, "denoise bind group", || {
             let uniform = KeptUniform::new(device, "denoise uniform", uniform);
+            let decode = KeptUniform::new(device, "denoise input decode", *decode);
             let view = wgpu::BindingResource::TextureView;
             let group = layout::bind_group(
                 device,
@@ -102,13 +161,18 @@ impl DenoisePass {
                 &self.layout,
                 vec![
                     (0, uniform.resource()),
-                    (1, view(&d)),
-                    (2, view(&n)),
-                    (3, view(visibility)),
-                    (4, view(output)),
+                    (1, view(inputs.depth)),
+                    (2, view(inputs.normal)),
+                    (3, view(inputs.visibility)),
+                    (4, view(inputs.output)),
+                    (5, decode.resource()),
                 ],
             );
-            DenoiseBinding { group, uniform }
+            DenoiseBinding {
+                group,
+                uniform,
+                _decode: decode,
+            }
         })
     }
 
@@ -161,6 +225,8 @@ impl DenoiseUniform {
 pub struct DenoiseBinding {
     group: wgpu::BindGroup,
     uniform: KeptUniform<DenoiseUniform>,
+    /// Kept for the bind group, which reads it; written once.
+    _decode: KeptUniform<InputDecode>,
 }
 
 /// Runs the GPU denoise on a CPU G-buffer and visibility map and reads the graded result.

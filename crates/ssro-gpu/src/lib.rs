@@ -18,7 +18,8 @@
 //! - [`CompositePass`] (`composite.wgsl`): the shading of DESIGN.md section 4.
 //! - [`DenoisePass`] (`denoise.wgsl`): the edge-aware filter that grades jittered binary
 //!   visibility, as `ssro_cpu::denoise` does, on a G-buffer of this crate's formats
-//!   ([`UploadedGBuffer`]).
+//!   ([`UploadedGBuffer`]) or on your own depth and normals, decoded as the SSRO pass
+//!   decodes them ([`DenoisePass::bind_inputs`], `decode.wgsl`).
 //!
 //! Native only, for now: making a pass or a binding blocks (`pollster`) on wgpu's error
 //! scope, whose answer a browser's WebGPU gives only through its event loop (not tried
@@ -85,7 +86,7 @@ mod uniform;
 
 pub use composite::{CompositeBinding, CompositeInputs, CompositePass};
 pub use context::GpuContext;
-pub use denoise::{denoise_on_gbuffer, DenoiseBinding, DenoisePass, DenoiseUniform};
+pub use denoise::{denoise_on_gbuffer, DenoiseBinding, DenoiseInputs, DenoisePass, DenoiseUniform};
 pub use error::{GpuError, Result};
 pub use gbuffer::{GBufferBinding, GBufferFormats, GBufferPass, GBufferTargets, GpuMesh};
 pub use renderer::{BackToBack, Frame, FrameBinding, FrameTimings, Renderer};

@@ -99,6 +99,32 @@ fn run(
     Ok(raw.iter().map(|x| (x * 255.0).round() as u8).collect())
 }
 
+/// `g`'s depths as a hardware depth buffer would hold them, encoded in f64 the way a
+/// wgpu perspective projection with `cam`'s clip planes would (the far one infinite if
+/// asked), the cleared value where there is no surface.
+fn hardware_depth(
+    g: &GBuffer,
+    cam: &ssro_core::Camera,
+    reversed: bool,
+    infinite: bool,
+) -> Vec<f32> {
+    let (near, far) = (cam.near as f64, cam.far as f64);
+    let encode = |z: f32| -> f32 {
+        if z <= 0.0 {
+            return if reversed { 0.0 } else { 1.0 };
+        }
+        let z = z as f64;
+        let d = match (reversed, infinite) {
+            (false, false) => far * (z - near) / (z * (far - near)),
+            (true, false) => near * (far - z) / (z * (far - near)),
+            (false, true) => 1.0 - near / z,
+            (true, true) => near / z,
+        };
+        d as f32
+    };
+    g.depth.iter().map(|&z| encode(z)).collect()
+}
+
 fn mismatch(a: &[u8], b: &[u8]) -> f64 {
     a.iter().zip(b).filter(|(x, y)| x != y).count() as f64 / a.len() as f64
 }
@@ -165,27 +191,8 @@ fn every_depth_and_normal_encoding_gives_the_linear_view_space_answer() {
     .unwrap();
     assert!(mismatch(&base, &ssro_cpu::ssro_pass(&g, &c).unwrap().data) <= 1e-4);
 
-    // Hardware depth values, encoded in f64 the way a wgpu perspective projection would.
-    let (near, far) = (cam.near as f64, cam.far as f64);
-    let encode = |z: f32, reversed: bool, infinite: bool| -> f32 {
-        if z <= 0.0 {
-            return if reversed { 0.0 } else { 1.0 };
-        }
-        let z = z as f64;
-        let d = match (reversed, infinite) {
-            (false, false) => far * (z - near) / (z * (far - near)),
-            (true, false) => near * (far - z) / (z * (far - near)),
-            (false, true) => 1.0 - near / z,
-            (true, true) => near / z,
-        };
-        d as f32
-    };
     for (reversed, infinite) in [(false, false), (true, false), (false, true), (true, true)] {
-        let d: Vec<f32> = g
-            .depth
-            .iter()
-            .map(|&z| encode(z, reversed, infinite))
-            .collect();
+        let d = hardware_depth(&g, &cam, reversed, infinite);
         let hw = f32_tex(&ctx, w, h, &d);
         let decode = InputDecode::new(
             DepthInput::Hardware {
@@ -733,4 +740,99 @@ fn the_gpu_filter_refuses_what_the_cpu_filter_refuses() {
     assert!(filter.update(&ctx.queue, &mut binding, &wide).is_err());
     assert!(filter.bind(&ctx.device, &up, &v, &o, &wide).is_err());
     assert!(filter.bind(&ctx.device, &up, &v, &small, &good).is_err());
+}
+
+/// The filter on a renderer's own depth and normals (a reversed-Z infinite depth buffer's
+/// values, world-space normals packed as `n * 0.5 + 0.5`) grades as it does on this
+/// crate's linear depth and view-space normals: the decoding is the SSRO pass's. (The
+/// normals' space alone changes no weight, which takes dot products of two normals; the
+/// packing does.)
+#[test]
+fn the_filter_reads_your_depth_and_normals_as_the_ssro_pass_does() {
+    let name = "the_filter_reads_your_depth_and_normals_as_the_ssro_pass_does";
+    let Some(ctx) = context_or_skip(name) else {
+        return;
+    };
+    use ssro_core::ssro::DenoiseParams;
+    let (g, cam, c) = knot(160, 120);
+    let (w, h) = (g.width, g.height);
+    let vis = ssro_cpu::ssro_pass(&g, &c).unwrap();
+    let params = DenoiseParams::default();
+    let want = ssro_cpu::denoise(&g, &vis, &params).unwrap();
+    let filter = ssro_gpu::DenoisePass::new(&ctx.device).unwrap();
+    let depth = f32_tex(&ctx, w, h, &hardware_depth(&g, &cam, true, true));
+    let to_world = cam.view_to_world_rotation();
+    let normal = vec4_tex(
+        &ctx,
+        w,
+        h,
+        g.normal
+            .iter()
+            .map(|n| (to_world * *n * 0.5 + Vec3::splat(0.5)).extend(0.0).into()),
+    );
+    let codes: Vec<f32> = vis.data.iter().map(|&v| f32::from(v) / 255.0).collect();
+    let visibility = f32_tex(&ctx, w, h, &codes);
+    let storage = wgpu::TextureUsages::STORAGE_BINDING;
+    let out = tex(&ctx, w, h, wgpu::TextureFormat::R32Float, storage);
+    let [depth, normal, visibility, out_view] =
+        [&depth, &normal, &visibility, &out].map(|t| t.create_view(&Default::default()));
+    let inputs = ssro_gpu::DenoiseInputs {
+        depth: &depth,
+        normal: &normal,
+        visibility: &visibility,
+        output: &out_view,
+    };
+    let decode = InputDecode::new(
+        DepthInput::Hardware {
+            near: cam.near,
+            far: f32::INFINITY,
+            reversed: true,
+        },
+        NormalInput::World {
+            view_from_world: to_world.transpose(),
+        },
+        true,
+    )
+    .unwrap();
+    let binding = filter
+        .bind_inputs(&ctx.device, &inputs, &decode, &params)
+        .unwrap();
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    filter.dispatch(&mut enc, &binding);
+    ctx.queue.submit([enc.finish()]);
+    let got: Vec<f32> =
+        bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(&ctx, &out, 4).unwrap());
+    assert_eq!(got.len(), want.len());
+    // No surface exactly where the G-buffer has none; elsewhere the decoded depth and
+    // normal differ from the linear ones by rounding alone.
+    let mut worst = 0.0f32;
+    for (i, (a, b)) in want.iter().zip(&got).enumerate() {
+        assert_eq!(*a < 0.0, *b < 0.0, "pixel {i}: {a} against {b}");
+        worst = worst.max(if b.is_finite() {
+            (a - b).abs()
+        } else {
+            f32::INFINITY
+        });
+    }
+    assert!(worst < 1e-3, "graded values differ by up to {worst}");
+    assert!(
+        got.iter().any(|v| *v > 0.0 && *v < 1.0),
+        "the filter grades something"
+    );
+    // Without the decoding (read as linear depth and view normals) they do not agree.
+    let plain = InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap();
+    let binding = filter
+        .bind_inputs(&ctx.device, &inputs, &plain, &params)
+        .unwrap();
+    let mut enc = ctx.device.create_command_encoder(&Default::default());
+    filter.dispatch(&mut enc, &binding);
+    ctx.queue.submit([enc.finish()]);
+    let raw: Vec<f32> =
+        bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(&ctx, &out, 4).unwrap());
+    let off = want
+        .iter()
+        .zip(&raw)
+        .filter(|(a, b)| (*a - *b).abs() > 1e-3)
+        .count();
+    assert!(off > 0, "the decoding changed nothing");
 }
