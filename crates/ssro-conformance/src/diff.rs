@@ -170,28 +170,49 @@ pub fn check(
     options: DiffOptions,
 ) -> Result<DiffReport> {
     let report = diff(name, expected, actual, options)?;
+    clear_failure(name)?;
+    if report.passed {
+        return Ok(report);
+    }
+    let msg = write_failure(&report, expected, actual)?;
+    eprintln!("{msg}");
+    bail!(msg)
+}
+
+/// Removes what an earlier failure of `name` wrote: a failure's files are its run's
+/// alone, and with a pass none is left on disk.
+pub fn clear_failure(name: &str) -> Result<()> {
     let dir = output_dir().join("failures").join(name);
-    // A failure's files are this run's alone: an earlier failure's go, and with a pass
-    // no failure is left on disk.
     if dir.exists() {
         std::fs::remove_dir_all(&dir)
             .map_err(|e| anyhow::Error::new(e).context(format!("clearing {}", dir.display())))?;
     }
-    if report.passed {
-        return Ok(report);
-    }
+    Ok(())
+}
+
+/// Writes `expected.png | difference.png | actual.png` and `report.json` of a
+/// comparison under `failures/<report.name>/` (whatever its verdict: for a check that
+/// failed on other grounds too), and returns a message naming them.
+pub fn write_failure(
+    report: &DiffReport,
+    expected: &RgbImage,
+    actual: &RgbImage,
+) -> Result<String> {
+    let dir = output_dir().join("failures").join(&report.name);
+    let options = report.options;
     save_png(expected, &dir.join("expected.png"))?;
     save_png(
         &heatmap(expected, actual, options.tolerance),
         &dir.join("difference.png"),
     )?;
     save_png(actual, &dir.join("actual.png"))?;
-    let json = serde_json::to_string_pretty(&report)? + "\n";
+    let json = serde_json::to_string_pretty(report)? + "\n";
     write_file(&dir.join("report.json"), |tmp| {
         Ok(std::fs::write(tmp, &json)?)
     })?;
-    let msg = format!(
-        "{name}: {} pixels ({:.4}%) differ by more than {} (budget {:.4}%), max difference {}.\n  expected:   {}\n  difference: {}\n  actual:     {}\n  report:     {}",
+    Ok(format!(
+        "{}: {} pixels ({:.4}%) differ by more than {} (budget {:.4}%), max difference {}.\n  expected:   {}\n  difference: {}\n  actual:     {}\n  report:     {}",
+        report.name,
         report.differing,
         100.0 * report.fraction,
         options.tolerance,
@@ -201,9 +222,7 @@ pub fn check(
         dir.join("difference.png").display(),
         dir.join("actual.png").display(),
         dir.join("report.json").display(),
-    );
-    eprintln!("{msg}");
-    bail!(msg)
+    ))
 }
 
 /// A visibility map (or any grey image) as RGB for the differ.

@@ -276,34 +276,81 @@ fn check_frame(backend: Backend, name: &str) {
         "frame",
         &serde_json::json!({ "frame": cmp, "color_mismatch": color.fraction }),
     );
-    assert!(
-        cmp.off_silhouette.is_empty(),
-        "coverage or depth differs away from silhouettes"
-    );
-    assert!(
-        cmp.silhouette_fraction <= 5e-3,
-        "silhouette differences {:.4}",
-        cmp.silhouette_fraction
-    );
-    // Depth away from silhouettes is held to DEPTH_REL by `off_silhouette` above.
-    assert_eq!(
-        cmp.visibility_coverage_errors, 0,
-        "the visibility and its own G-buffer disagree on where there is a surface"
-    );
-    assert!(
-        cmp.visibility_agreement >= 0.995,
-        "visibility agreement {:.4}",
-        cmp.visibility_agreement
-    );
-    // The peeled second layer against the CPU's second ray hit: the same rules.
-    assert_eq!(
-        cmp.layer2_off_edge, 0,
-        "second layers differ away from edges"
-    );
+    // The geometry and visibility rules, each a failure message where it is broken.
     let l2 = cmp
         .layer2_edge_fraction
         .expect("both frames have a second layer");
-    assert!(l2 <= 5e-3, "second-layer edge differences {l2:.4}");
+    let rules = [
+        (
+            cmp.off_silhouette.is_empty(),
+            format!(
+                "coverage or depth differs away from silhouettes at {} pixels (first {:?})",
+                cmp.off_silhouette.len(),
+                cmp.off_silhouette.first()
+            ),
+        ),
+        (
+            cmp.silhouette_fraction <= 5e-3,
+            format!("silhouette differences {:.4}", cmp.silhouette_fraction),
+        ),
+        // Depth away from silhouettes is held to DEPTH_REL by `off_silhouette` above.
+        (
+            cmp.visibility_coverage_errors == 0,
+            format!(
+                "the visibility and its own G-buffer disagree on where there is a surface at {} pixels",
+                cmp.visibility_coverage_errors
+            ),
+        ),
+        (
+            cmp.visibility_agreement >= 0.995,
+            format!("visibility agreement {:.4}", cmp.visibility_agreement),
+        ),
+        // The peeled second layer against the CPU's second ray hit: the same rules.
+        (
+            cmp.layer2_off_edge == 0,
+            format!("second layers differ away from edges at {} pixels", cmp.layer2_off_edge),
+        ),
+        (l2 <= 5e-3, format!("second-layer edge differences {l2:.4}")),
+    ];
+    let broken: Vec<&String> = rules.iter().filter(|(ok, _)| !ok).map(|(_, m)| m).collect();
+    for what in ["visibility", "depth"] {
+        ssro_conformance::diff::clear_failure(&format!("{name}-{what}-gpu")).unwrap();
+    }
+    if !broken.is_empty() {
+        // Where to look: the visibility and depth of both frames, and their differences.
+        let (w, h) = (gold.gbuffer.width, gold.gbuffer.height);
+        let far = gold.gbuffer.depth.iter().copied().fold(0.0f32, f32::max);
+        let depth_grey = |g: &ssro_core::GBuffer| -> Vec<u8> {
+            let shade = |z: f32| {
+                if z > 0.0 {
+                    255 - (250.0 * z / far) as u8
+                } else {
+                    0
+                }
+            };
+            g.depth.iter().map(|&z| shade(z.min(far))).collect()
+        };
+        let images = [
+            (
+                "visibility",
+                gold.visibility.data.clone(),
+                f.visibility.data.clone(),
+            ),
+            ("depth", depth_grey(&gold.gbuffer), depth_grey(&f.gbuffer)),
+        ];
+        let mut written = vec![];
+        for (what, expected, actual) in images {
+            let (e, a) = (grey_to_rgb(w, h, &expected), grey_to_rgb(w, h, &actual));
+            let exact = DiffOptions {
+                tolerance: 0,
+                budget: 0.0,
+            };
+            let report =
+                ssro_conformance::diff::diff(&format!("{name}-{what}-gpu"), &e, &a, exact).unwrap();
+            written.push(ssro_conformance::diff::write_failure(&report, &e, &a).unwrap());
+        }
+        panic!("{name}/gpu frame: {broken:?}\n{}", written.join("\n"));
+    }
     // Colour: within 3/255 per channel on at least 99.5% of pixels.
     check(
         &format!("{name}-color-gpu"),
