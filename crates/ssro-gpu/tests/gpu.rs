@@ -794,14 +794,17 @@ fn the_filter_reads_your_depth_and_normals_as_the_ssro_pass_does() {
         true,
     )
     .unwrap();
-    let binding = filter
-        .bind_inputs(&ctx.device, &inputs, &decode, &params)
-        .unwrap();
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    filter.dispatch(&mut enc, &binding);
-    ctx.queue.submit([enc.finish()]);
-    let got: Vec<f32> =
-        bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(&ctx, &out, 4).unwrap());
+    // The filter of these textures, read as `decode` says.
+    let graded = |decode: &InputDecode| -> Vec<f32> {
+        let binding = filter
+            .bind_inputs(&ctx.device, &inputs, decode, &params)
+            .unwrap();
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        filter.dispatch(&mut enc, &binding);
+        ctx.queue.submit([enc.finish()]);
+        bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(&ctx, &out, 4).unwrap())
+    };
+    let got = graded(&decode);
     assert_eq!(got.len(), want.len());
     // No surface exactly where the G-buffer has none; elsewhere the decoded depth and
     // normal differ from the linear ones by rounding alone.
@@ -821,14 +824,7 @@ fn the_filter_reads_your_depth_and_normals_as_the_ssro_pass_does() {
     );
     // Without the decoding (read as linear depth and view normals) they do not agree.
     let plain = InputDecode::new(DepthInput::Linear, NormalInput::View, false).unwrap();
-    let binding = filter
-        .bind_inputs(&ctx.device, &inputs, &plain, &params)
-        .unwrap();
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    filter.dispatch(&mut enc, &binding);
-    ctx.queue.submit([enc.finish()]);
-    let raw: Vec<f32> =
-        bytemuck::pod_collect_to_vec(&ssro_gpu::read_texture(&ctx, &out, 4).unwrap());
+    let raw = graded(&plain);
     let off = want
         .iter()
         .zip(&raw)
