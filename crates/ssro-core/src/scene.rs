@@ -387,25 +387,8 @@ fn check_buffer_uris(document: &gltf::Document) -> Result<(), String> {
         if uri.contains(':') {
             continue;
         }
-        let bytes = uri.as_bytes();
-        let mut decoded = Vec::with_capacity(bytes.len());
-        let mut i = 0;
-        while i < bytes.len() {
-            let hex = bytes
-                .get(i + 1..i + 3)
-                .and_then(|h| std::str::from_utf8(h).ok());
-            match (bytes[i], hex.and_then(|h| u8::from_str_radix(h, 16).ok())) {
-                (b'%', Some(v)) => {
-                    decoded.push(v);
-                    i += 3;
-                }
-                (c, _) => {
-                    decoded.push(c);
-                    i += 1;
-                }
-            }
-        }
-        if std::str::from_utf8(&decoded).is_err() {
+        // gltf's own decoding, which it unwraps.
+        if urlencoding::decode(uri).is_err() {
             return Err(format!(
                 "buffer {}: its URI {uri:?} does not decode to UTF-8",
                 b.index()

@@ -106,8 +106,7 @@ impl DenoisePass {
         output: &wgpu::TextureView,
         params: &DenoiseParams,
     ) -> Result<DenoiseBinding> {
-        let views = [("visibility", Some(visibility)), ("output", Some(output))];
-        check_views(&views, gbuffer.width, gbuffer.height, "the G-buffer is")?;
+        // `bind_inputs` holds every view, the G-buffer's among them, to the output's size.
         let d = gbuffer.depth.create_view(&Default::default());
         let n = gbuffer.normal.create_view(&Default::default());
         let inputs = DenoiseInputs {

@@ -34,12 +34,7 @@ pub(crate) fn texture(
 
 /// Whether `device` can make a 2D texture `width x height` (`what` names it in the
 /// error): neither side 0, neither above `max_texture_dimension_2d`.
-pub(crate) fn check_texture_size(
-    device: &wgpu::Device,
-    what: &str,
-    width: u32,
-    height: u32,
-) -> Result<()> {
+fn check_texture_size(device: &wgpu::Device, what: &str, width: u32, height: u32) -> Result<()> {
     if width == 0 || height == 0 {
         return Err(ssro_core::Error::param(
             "resolution",
@@ -59,10 +54,10 @@ pub(crate) fn check_texture_size(
     Ok(())
 }
 
-/// Whether each of `views` (named, for the error; `None` is skipped) can be `width x
-/// height`, the size that `what` gives ("the constants describe"): its texture has a level of that size. (A view's own level
-/// is not readable from wgpu's `TextureView`; a view of a level of another size passes
-/// where another level fits.)
+/// Whether each of `views` (named, for the error; `None` is skipped) can be
+/// `width x height`, the size that `what` gives ("the constants describe"): its texture
+/// has a level of that size. (A view's own level is not readable from wgpu's
+/// `TextureView`; a view of a level of another size passes where another level fits.)
 pub(crate) fn check_views(
     views: &[(&str, Option<&wgpu::TextureView>)],
     width: u32,

@@ -832,3 +832,65 @@ fn the_filter_reads_your_depth_and_normals_as_the_ssro_pass_does() {
         .count();
     assert!(off > 0, "the decoding changed nothing");
 }
+
+/// What the docs say of depth views: a format with stencil binds through a view of its
+/// depth aspect, not through one of both aspects, and a multisampled depth buffer does
+/// not bind (resolve it first). Each refusal is an error, not a panic.
+#[test]
+fn depth_views_bind_as_the_docs_say() {
+    let Some(ctx) = context_or_skip("depth_views_bind_as_the_docs_say") else {
+        return;
+    };
+    let (g, cam, c) = knot(64, 48);
+    let pass = SsroPass::new(&ctx.device).unwrap();
+    let decode = InputDecode::new(
+        DepthInput::Hardware {
+            near: cam.near,
+            far: f32::INFINITY,
+            reversed: true,
+        },
+        NormalInput::View,
+        false,
+    )
+    .unwrap();
+    let normal = vec4_tex(&ctx, 64, 48, g.normal.iter().map(|n| n.extend(0.0).into()));
+    let storage = wgpu::TextureUsages::STORAGE_BINDING;
+    let out = tex(&ctx, 64, 48, wgpu::TextureFormat::R32Float, storage);
+    let [normal, out] = [&normal, &out].map(|t| t.create_view(&Default::default()));
+    let depth_buffer = |format, sample_count| {
+        ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("depth buffer"),
+            size: wgpu::Extent3d {
+                width: 64,
+                height: 48,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+    };
+    let bind = |depth: &wgpu::TextureView| {
+        let inputs = SsroInputs {
+            depth,
+            normal: &normal,
+            output: &out,
+            depth2: None,
+        };
+        pass.bind(&ctx.device, &inputs, &c, &decode).map(drop)
+    };
+    let stencil = depth_buffer(wgpu::TextureFormat::Depth24PlusStencil8, 1);
+    let depth_only = stencil.create_view(&wgpu::TextureViewDescriptor {
+        aspect: wgpu::TextureAspect::DepthOnly,
+        ..Default::default()
+    });
+    bind(&depth_only).unwrap();
+    let both = bind(&stencil.create_view(&Default::default()));
+    assert!(matches!(both, Err(GpuError::Validation { .. })), "{both:?}");
+    let msaa = depth_buffer(wgpu::TextureFormat::Depth32Float, 4);
+    let r = bind(&msaa.create_view(&Default::default()));
+    assert!(matches!(r, Err(GpuError::Validation { .. })), "{r:?}");
+}
